@@ -1,0 +1,44 @@
+"""The device-command interface between the API devices and a renderer.
+
+The D3D and GL devices (:mod:`tracevm.device`) turn API calls into four commands --
+``resize``, ``clear``, ``draw`` and ``read`` -- sent to a :class:`Backend`. The numpy
+pipeline (:class:`tracevm.backends.numpy_backend.NumpyBackend`) is the reference; the
+``gl`` backend (:mod:`tracevm.backends.gl_backend`) replays the same commands on the
+system's OpenGL. Textures, vertex data and display lists all come from the interpreter and
+devices: only these final commands differ.
+"""
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from typing import Optional
+
+import numpy as np
+
+from ..pipeline.drawcall import DrawCall
+
+
+class Backend(ABC):
+    """Abstract renderer. Frames are ``(height, width, 4)`` uint8, top row first."""
+
+    name = "abstract"
+
+    @abstractmethod
+    def resize(self, width: int, height: int) -> None:
+        """Create (or re-create) a cleared RGBA8 + depth render target."""
+
+    @abstractmethod
+    def clear(self, color: Optional[tuple], depth: Optional[float],
+              rect: Optional[tuple] = None) -> None:
+        """Clear colour (RGBA floats) and/or depth. ``rect`` is ``(x0, y0, x1, y1)`` in
+        screen pixels, top-left origin, exclusive end; ``None`` clears everything."""
+
+    @abstractmethod
+    def draw(self, call: DrawCall) -> None:
+        """Rasterize one draw into the render target."""
+
+    @abstractmethod
+    def read(self) -> np.ndarray:
+        """The current colour buffer as (height, width, 4) uint8, top row first."""
+
+    def close(self) -> None:
+        pass
