@@ -1,0 +1,323 @@
+"""Texture sampling: addressing, nearest/linear filtering, level-of-detail and mip selection.
+
+Everything works on whole fragment batches: coordinates are ``(3, n)`` float32 planes, a
+texture level is a planar ``(4, d, h, w)`` array, and every texel fetch is one ``np.take``
+on the flattened ``(4, d*h*w)`` level with integer indices computed once for all four
+channels.
+
+Conventions (shared by both APIs):
+
+* Texel space is ``u = s * width``, ``v = t * height``, ``w = r * depth``; texel ``i`` covers
+  ``[i, i + 1)``, so texel centres sit at half-integers (GL 1.5 §3.8.8). D3D9's documented
+  half-texel offset is a D3D9 rasterization rule; D3D6/7 hardware sampled like GL (the DX7
+  reference rasterizer maps texel centres the same way), so it is NOT applied here.
+* Level of detail: ``lambda = log2(rho) + lod_bias`` with ``rho`` the larger of the
+  texel-space lengths of the x and y derivative vectors (GL 1.5 §3.8.8 eq. 3.17/3.18, using
+  the base level's size). Minification when ``lambda > c``; ``c = 0.5`` for GL when the
+  magnification filter is LINEAR and the minification filter is NEAREST_MIPMAP_* (GL 1.5
+  §3.8.8), else 0. D3D has no such rule, so ``c = 0`` there.
+* Mip selection per GL 1.5 §3.8.8: NEAREST picks ``base + ceil(lambda + 1/2) - 1``; LINEAR
+  blends ``base + floor(lambda)`` and the next level by ``frac(lambda)``; both clamp to
+  ``q = min(max_level, last level)``.
+"""
+from __future__ import annotations
+
+from typing import Optional
+
+import numpy as np
+
+_F32 = np.float32
+
+# ---------------------------------------------------------------- addressing
+#
+# Each addressing mode provides two functions for one axis of size ``size``:
+#   nearest(x) -> (index int64 (m,), out_of_range bool (m,) or None)
+#   linear(x)  -> (i0, i1, frac float32 (m,), out0, out1)
+# ``x`` is the texture coordinate (not texels). ``out_*`` marks texel indices that read the
+# border colour (None: never). Indices are always valid array indices.
+
+
+def _floor_int(u: np.ndarray) -> np.ndarray:
+    with np.errstate(invalid="ignore"):
+        return np.floor(u).astype(np.int64)
+
+
+def _lin_split(x, size):
+    u = x * _F32(size) - _F32(0.5)
+    fl = np.floor(u)
+    with np.errstate(invalid="ignore"):
+        i0 = fl.astype(np.int64)
+    frac = (u - fl).astype(_F32)
+    return i0, i0 + 1, frac
+
+
+def _wrap_nearest(x, size):
+    # GL REPEAT / D3DTADDRESS_WRAP: only the fractional part counts (GL 1.5 §3.8.7).
+    return _floor_int(x * _F32(size)) % size, None
+
+
+def _wrap_linear(x, size):
+    i0, i1, f = _lin_split(x, size)
+    return i0 % size, i1 % size, f, None, None
+
+
+def _mirror_index(i, size):
+    # GL 1.4 MIRRORED_REPEAT / D3DTADDRESS_MIRROR: period 2*size, the odd half reversed.
+    k = i % (2 * size)
+    return np.where(k >= size, 2 * size - 1 - k, k)
+
+
+def _mirror_nearest(x, size):
+    return _mirror_index(_floor_int(x * _F32(size)), size), None
+
+
+def _mirror_linear(x, size):
+    i0, i1, f = _lin_split(x, size)
+    return _mirror_index(i0, size), _mirror_index(i1, size), f, None, None
+
+
+def _edge_nearest(x, size):
+    # GL CLAMP_TO_EDGE / D3DTADDRESS_CLAMP: never leave the edge texels.
+    return np.clip(_floor_int(x * _F32(size)), 0, size - 1), None
+
+
+def _edge_linear(x, size):
+    i0, i1, f = _lin_split(x, size)
+    return np.clip(i0, 0, size - 1), np.clip(i1, 0, size - 1), f, None, None
+
+
+def _border_nearest(x, size):
+    # GL CLAMP_TO_BORDER / D3DTADDRESS_BORDER: texels outside the image read the border colour.
+    i = _floor_int(x * _F32(size))
+    out = (i < 0) | (i >= size)
+    return np.clip(i, 0, size - 1), out
+
+
+def _border_linear(x, size):
+    i0, i1, f = _lin_split(x, size)
+    out0 = (i0 < 0) | (i0 >= size)
+    out1 = (i1 < 0) | (i1 >= size)
+    return np.clip(i0, 0, size - 1), np.clip(i1, 0, size - 1), f, out0, out1
+
+
+def _clamp_nearest(x, size):
+    # GL_CLAMP: the coordinate is clamped to [0, 1] (GL 1.5 §3.8.7); with NEAREST the
+    # texel index of s = 1 is size - 1 (Mesa s_texfilter.c nearest_texel_location), which
+    # is the clamp-to-edge result.
+    return _edge_nearest(np.clip(x, _F32(0), _F32(1)), size)
+
+
+def _clamp_linear(x, size):
+    # GL_CLAMP with LINEAR: clamp s to [0, 1], then the 2x2 footprint may straddle the edge
+    # and the border colour blends in (GL 1.5 §3.8.7/§3.8.8; Mesa linear_texel_locations).
+    return _border_linear(np.clip(x, _F32(0), _F32(1)), size)
+
+
+_ADDRESS = {
+    "wrap": (_wrap_nearest, _wrap_linear),
+    "mirror": (_mirror_nearest, _mirror_linear),
+    "clamp_to_edge": (_edge_nearest, _edge_linear),
+    "border": (_border_nearest, _border_linear),
+    "clamp": (_clamp_nearest, _clamp_linear),
+}
+
+
+def _border_for(base_format: str, color, api: str) -> np.ndarray:
+    """Border colour as the texture environment sees it, (4,) float32. GL interprets
+    TEXTURE_BORDER_COLOR in the texture's internal format (GL 1.5 §3.8.8, table 3.15 then
+    the table 3.21 expansion); D3DTSS_BORDERCOLOR is a plain colour used as is."""
+    r, g, b, a = (float(c) for c in color)
+    if api == "gl":
+        if base_format == "alpha":
+            return np.array([0.0, 0.0, 0.0, a], _F32)
+        if base_format == "luminance":
+            return np.array([r, r, r, 1.0], _F32)
+        if base_format == "luminance_alpha":
+            return np.array([r, r, r, a], _F32)
+        if base_format == "intensity":
+            return np.array([r, r, r, r], _F32)
+        if base_format in ("rgb", "dudv"):
+            return np.array([r, g, b if base_format == "rgb" else 0.0, 1.0], _F32)
+    return np.array([r, g, b, a], _F32)
+
+
+# ---------------------------------------------------------------- filtering
+
+
+def _fetch(plane, idx, outs, border):
+    """Gather texels ``(4, m)`` at flat indices; entries flagged in ``outs`` read border."""
+    tex = np.take(plane, idx, axis=1)
+    bad = None
+    for o in outs:
+        if o is not None:
+            bad = o if bad is None else (bad | o)
+    if bad is not None and bad.any():
+        tex = np.where(bad[None, :], border[:, None], tex)
+    return tex
+
+
+def _filter_level(level, s, t, r, linear, fns, border, is3d, collect=None):
+    """Sample one planar level ``(4, d, h, w)`` at coordinates ``s, t, r`` (m,) with the
+    nearest or (bi/tri)linear filter. Returns (4, m) float32."""
+    _, d, h, w = level.shape
+    plane = level.reshape(4, -1)
+    if not linear:
+        i, oi = fns[0][0](s, w)
+        j, oj = fns[1][0](t, h)
+        if is3d:
+            k, ok = fns[2][0](r, d)
+        else:
+            k, ok = 0, None
+        idx = (k * h + j) * w + i
+        out = _fetch(plane, idx, (oi, oj, ok), border)
+        if collect is not None:
+            collect.append(out)
+        return out.astype(_F32, copy=False)
+
+    i0, i1, a, oi0, oi1 = fns[0][1](s, w)
+    j0, j1, b, oj0, oj1 = fns[1][1](t, h)
+    if is3d:
+        k0, k1, c, ok0, ok1 = fns[2][1](r, d)
+        ks = ((k0, ok0, _F32(1) - c), (k1, ok1, c))
+    else:
+        ks = ((0, None, None),)
+    acc = None
+    for k, ok, wk in ks:
+        for j, oj, wj in ((j0, oj0, _F32(1) - b), (j1, oj1, b)):
+            row = (k * h + j) * w
+            for i, oi, wi in ((i0, oi0, _F32(1) - a), (i1, oi1, a)):
+                tex = _fetch(plane, row + i, (oi, oj, ok), border)
+                if collect is not None:
+                    collect.append(tex)
+                wt = wi * wj if wk is None else wi * wj * wk
+                term = tex * wt[None, :]
+                acc = term if acc is None else acc + term
+    return acc.astype(_F32, copy=False)
+
+
+def _levels_and_filters(unit, tex, derivs, api, is3d, n):
+    """Per-fragment level of detail. Returns (lam or None, level_a (n,), level_b (n,),
+    blend (n,) float32, linear_a (n,) bool, linear_b bool)."""
+    levels = tex.levels
+    last = len(levels) - 1
+    q = int(np.clip(min(int(unit.max_level), last), 0, last))
+    base = int(np.clip(int(unit.base_level), 0, q))
+    mag_lin = unit.mag_filter == "linear"
+    min_lin = unit.min_filter == "linear"
+    if derivs is None:
+        # No derivatives (points, or a caller without LOD): base level, magnification.
+        la = np.full(n, base, np.int64)
+        return None, la, la, np.zeros(n, _F32), np.full(n, mag_lin), min_lin
+
+    _, d0, h0, w0 = levels[base].shape
+    dv = np.asarray(derivs, _F32)
+    dudx, dvdx = dv[0] * _F32(w0), dv[1] * _F32(h0)
+    dudy, dvdy = dv[3] * _F32(w0), dv[4] * _F32(h0)
+    rx = dudx * dudx + dvdx * dvdx
+    ry = dudy * dudy + dvdy * dvdy
+    if is3d:
+        rx = rx + (dv[2] * _F32(d0)) ** 2
+        ry = ry + (dv[5] * _F32(d0)) ** 2
+    rho2 = np.maximum(rx, ry)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        # log2(rho) = 0.5 * log2(rho^2); rho = 0 gives -inf, i.e. magnification.
+        lam = (_F32(0.5) * np.log2(rho2) + _F32(unit.lod_bias)).astype(_F32)
+    lam = np.nan_to_num(lam, nan=0.0, posinf=1e6, neginf=-1e6).astype(_F32)
+
+    mip = unit.mip_filter
+    # GL 1.5 §3.8.8: c = 0.5 only for MAG LINEAR with MIN NEAREST_MIPMAP_{NEAREST,LINEAR}.
+    c = 0.5 if (api == "gl" and mag_lin and not min_lin and mip != "none") else 0.0
+    minify = lam > _F32(c)
+    lin_a = np.where(minify, min_lin, mag_lin)
+    la = np.full(n, base, np.int64)
+    lb = la
+    f = np.zeros(n, _F32)
+    if mip == "nearest":
+        step = np.ceil(np.clip(lam, -1.0, 1e4) + _F32(0.5)).astype(np.int64) - 1
+        la = np.where(minify, base + np.clip(step, 0, q - base), base)
+        lb = la
+    elif mip == "linear":
+        lp = np.clip(lam, 0.0, 1e4)
+        fl = np.floor(lp)
+        top = lp >= _F32(q - base)
+        la = np.where(minify, np.where(top, q, base + fl.astype(np.int64)), base)
+        lb = np.where(minify & ~top, la + 1, la)
+        f = np.where(minify & ~top, lp - fl, _F32(0)).astype(_F32)
+    return lam, la, lb, f, lin_a, min_lin
+
+
+def _sample_texture(unit, tex, coords, derivs, api, collect=None):
+    n = coords.shape[1]
+    is3d = unit.target == "3d" or tex.target == "3d"
+    fns = [_ADDRESS.get(m, _ADDRESS["wrap"]) for m in tuple(unit.address) + ("wrap",) * 3][:3]
+    border = _border_for(tex.base_format, unit.border_color, api)
+    s = coords[0].astype(_F32, copy=False)
+    t = coords[1].astype(_F32, copy=False)
+    r = coords[2].astype(_F32, copy=False) if coords.shape[0] > 2 else np.zeros(n, _F32)
+    lam, la, lb, f, lin_a, min_lin = _levels_and_filters(unit, tex, derivs, api, is3d, n)
+    texels = [] if collect is not None else None
+
+    out = np.empty((4, n), _F32)
+    key = la * 2 + lin_a.astype(np.int64)
+    for kv in np.unique(key):
+        sel = np.nonzero(key == kv)[0]
+        full = sel.size == n
+        ss, tt, rr = (s, t, r) if full else (s[sel], t[sel], r[sel])
+        val = _filter_level(tex.levels[int(kv) // 2], ss, tt, rr, bool(kv % 2), fns, border,
+                            is3d, texels)
+        if full:
+            out[:] = val
+        else:
+            out[:, sel] = val
+    # Second mip level of LINEAR mip filtering, blended by frac(lambda).
+    blend = np.nonzero((f > 0) & (lb != la))[0]
+    if blend.size:
+        for lv in np.unique(lb[blend]):
+            sel = blend[lb[blend] == lv]
+            val = _filter_level(tex.levels[int(lv)], s[sel], t[sel], r[sel], min_lin, fns,
+                                border, is3d, texels)
+            fw = f[sel][None, :]
+            out[:, sel] = out[:, sel] * (_F32(1) - fw) + val * fw
+    if collect is not None:
+        collect["lod"] = 0.0 if lam is None else float(lam[0])
+        collect["level"] = int(la[0]) if lb[0] == la[0] or f[0] == 0 else [int(la[0]), int(lb[0])]
+        name = "linear" if lin_a[0] else "nearest"
+        if unit.mip_filter != "none" and lam is not None:
+            name += f"_mip_{unit.mip_filter}"
+        collect["filter"] = name
+        collect["texels"] = [tuple(float(v) for v in tx[:, 0]) for tx in texels]
+    return out
+
+
+def sample(unit, coords: np.ndarray, derivs: Optional[np.ndarray], *, api: str,
+           probe=None, probe_index: Optional[int] = None, unit_index: int = 0) -> np.ndarray:
+    """Filtered texels of ``unit`` at ``coords``.
+
+    coords: (3, n) final (s, t, r) texture coordinates (already projected).
+    derivs: (6, n) (ds/dx, dt/dx, dr/dx, ds/dy, dt/dy, dr/dy) or None (base level,
+        magnification filter).
+    api: "gl" or "d3d" (the GL-only LOD constant c and border-colour interpretation).
+    Returns (4, n) float32 RGBA in the texture's channel layout; a unit without a texture
+    reads (1, 1, 1, 1) (the DX7 documentation's missing-texture value).
+    With ``probe`` and ``probe_index`` the sample of that fragment is recorded as a
+    ``"texture"`` event (``lod`` is 0.0 when there are no derivatives).
+    """
+    coords = np.asarray(coords, _F32)
+    n = coords.shape[1]
+    tex = getattr(unit, "texture", None)
+    if tex is None or not tex.levels:
+        out = np.ones((4, n), _F32)
+    else:
+        out = _sample_texture(unit, tex, coords, derivs, api)
+    if probe is not None and probe_index is not None and 0 <= probe_index < n:
+        info = {"lod": 0.0, "level": None, "filter": "none", "texels": []}
+        if tex is not None and tex.levels:
+            one = coords[:, probe_index:probe_index + 1]
+            d1 = None if derivs is None else np.asarray(derivs, _F32)[:, probe_index:probe_index + 1]
+            _sample_texture(unit, tex, one, d1, api, info)
+        probe.record("texture", unit=unit_index,
+                     coords=tuple(float(c) for c in coords[:, probe_index]),
+                     lod=info["lod"], level=info["level"], filter=info["filter"],
+                     texels=info["texels"],
+                     value=tuple(float(v) for v in out[:, probe_index]))
+    return out
