@@ -1,0 +1,12 @@
+"""The declarative API spec: constants, D3D and GL entry points and state tables.
+
+Everything tracevm knows about an API name, value, parameter type, legal value set or
+default lives in this package (see :mod:`.types` for the type algebra)."""
+from .types import (  # noqa: F401
+    Any_, Array, Bool, Color, Constant, Enum, Flags, Float, FloatBits, Function, Handle, Int,
+    Param, Polymorphic, Ref, StateDef, Str, Type,
+)
+from .enums import (  # noqa: F401
+    CONSTANTS, aliases_of, constant, families, family_of, flag_names, name_of, names_in,
+    value_of,
+)
