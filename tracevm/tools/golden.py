@@ -1,0 +1,792 @@
+"""Golden-image tests: ``tracevm test``, expectations files and ``--update``.
+
+Each folder of traces keeps one ``expectations.toml``; every table is a trace (file name
+relative to the folder), every entry under ``frame`` or ``call`` one image to check::
+
+    # comments and order survive --update (tomlkit round trip)
+    ["emboss_2d.trace"]
+    frame.last = { mode = "exact", sha256 = "9f2c..." }
+    call.57 = { mode = "max_abs", limit = 2, max_pixels = 10 }
+
+    ["emboss_sphere_gl.trace"]
+    size = "128x128"                 # run options: size, backend
+    frame.0 = { mode = "rms", limit = 0.5 }
+
+    ["envbump_gl.trace"]
+    broken = "ATI bump target unit is wrong"   # expected failure (or skip = "reason")
+
+Keys (docs/TOOLS.md has the full schema): ``frame.last`` is the last presented frame (or the
+framebuffer at the end when the trace never presents), ``frame.N`` frame N (from 0),
+``call.N`` the colour buffer right after executed call N. Golden PNGs sit in
+``golden/<trace stem>.<key>.png`` beside the file; ``exact`` entries compare the sha256 of
+the decoded pixels (:mod:`.imagecmp`) and keep a PNG only so a failure can show it.
+"""
+from __future__ import annotations
+
+import argparse
+from dataclasses import dataclass, field
+import os
+import shutil
+import sys
+import time
+from typing import Optional
+
+import numpy as np
+
+from . import imagecmp
+from ..errors import TraceError
+
+EXPECTATIONS_NAME = "expectations.toml"
+GOLDEN_DIR = "golden"
+DEFAULT_OUTPUT = "tracevm-test-output"
+
+_TRACE_KEYS = {"skip", "broken", "size", "backend", "frame", "call"}
+_ENTRY_KEYS = {"mode", "sha256", "limit", "max_pixels", "golden", "skip", "broken"}
+
+
+class ExpectationsError(ValueError):
+    """A malformed expectations file; the message starts with the file's path."""
+
+
+# ---------------------------------------------------------------- the expectations file
+
+
+@dataclass
+class Entry:
+    """One expected image.
+
+    trace: the trace's name in the file (relative to ``folder``). key: ``"frame.last"``,
+    ``"frame.N"`` or ``"call.N"``. mode: ``exact`` / ``max_abs`` / ``rms``.
+    sha256: recorded hash (exact). limit / max_pixels: tolerances. skip / broken: reasons
+    (an entry inherits the trace's). golden: absolute path of the golden PNG.
+    """
+
+    folder: str
+    trace: str
+    key: str
+    mode: str = "exact"
+    sha256: Optional[str] = None
+    limit: Optional[float] = None
+    max_pixels: int = 0
+    skip: Optional[str] = None
+    broken: Optional[str] = None
+    golden: str = ""
+
+    @property
+    def trace_path(self) -> str:
+        return os.path.join(self.folder, self.trace)
+
+    @property
+    def name(self) -> str:
+        """``folder/trace.trace::frame.last`` relative to the cwd when possible."""
+        return f"{_rel(self.trace_path)}::{self.key}"
+
+    @property
+    def slug(self) -> str:
+        """A file-system-safe id for output folders: ``trace_stem.frame.last``."""
+        stem = os.path.splitext(self.trace)[0].replace("/", "__").replace("\\", "__")
+        return f"{stem}.{self.key}"
+
+
+def _rel(path: str) -> str:
+    try:
+        r = os.path.relpath(path)
+    except ValueError:  # pragma: no cover - other drive on Windows
+        return path
+    return path if r.startswith(".." + os.sep + "..") else r
+
+
+def parse_key(key: str) -> tuple:
+    """``"frame.last"`` -> ("frame", None); ``"frame.3"`` -> ("frame", 3); ``"call.12"`` ->
+    ("call", 12). Raises ValueError on anything else."""
+    kind, _, idx = key.partition(".")
+    if kind == "frame" and idx == "last":
+        return ("frame", None)
+    if kind in ("frame", "call") and idx.isdigit():
+        return (kind, int(idx))
+    raise ValueError(f"bad expectation key {key!r} (frame.last, frame.N or call.N)")
+
+
+def golden_path(folder: str, trace: str, key: str) -> str:
+    """Where the golden PNG of ``trace``'s ``key`` lives: ``folder/golden/<stem>.<key>.png``."""
+    stem = os.path.splitext(trace)[0]
+    return os.path.join(folder, GOLDEN_DIR, f"{stem}.{key}.png")
+
+
+def parse_size(text) -> Optional[tuple]:
+    """``"128x96"`` -> (128, 96); None passes through."""
+    if text is None:
+        return None
+    if isinstance(text, (tuple, list)) and len(text) == 2:
+        return (int(text[0]), int(text[1]))
+    s = str(text).lower().strip()
+    w, sep, h = s.partition("x")
+    if not sep or not w.isdigit() or not h.isdigit() or int(w) < 1 or int(h) < 1:
+        raise ValueError(f"bad size {text!r} (expected WxH, e.g. 256x256)")
+    return (int(w), int(h))
+
+
+class Expectations:
+    """One folder's ``expectations.toml`` as a tomlkit document (comments, order and
+    formatting survive :meth:`save`). A missing file is an empty document."""
+
+    def __init__(self, folder: str, text: str = "", path: Optional[str] = None):
+        import tomlkit
+
+        self.folder = os.path.abspath(folder)
+        self.path = path or os.path.join(self.folder, EXPECTATIONS_NAME)
+        self.exists = os.path.exists(self.path)
+        try:
+            self.doc = tomlkit.parse(text)
+        except Exception as e:  # tomlkit raises its own ParseError subclasses
+            raise ExpectationsError(f"{_rel(self.path)}: {e}") from None
+        self.dirty = False
+        self._validate()
+
+    @classmethod
+    def load(cls, folder: str) -> "Expectations":
+        path = os.path.join(folder, EXPECTATIONS_NAME)
+        text = ""
+        if os.path.exists(path):
+            with open(path, encoding="utf-8") as f:
+                text = f.read()
+        return cls(folder, text, path)
+
+    def _err(self, msg: str) -> ExpectationsError:
+        return ExpectationsError(f"{_rel(self.path)}: {msg}")
+
+    def _validate(self) -> None:
+        for trace, tbl in self.doc.items():
+            if not isinstance(tbl, dict):
+                raise self._err(f"{trace!r} must be a table ([\"{trace}\"])")
+            for k in tbl:
+                if k not in _TRACE_KEYS:
+                    raise self._err(f"[{trace!r}]: unknown key {k!r} "
+                                    f"(allowed: {', '.join(sorted(_TRACE_KEYS))})")
+            for k in ("skip", "broken", "backend", "size"):
+                if k in tbl and not isinstance(tbl[k], str):
+                    raise self._err(f"[{trace!r}].{k} must be a string")
+            if "size" in tbl:
+                try:
+                    parse_size(tbl["size"])
+                except ValueError as e:
+                    raise self._err(f"[{trace!r}].size: {e}") from None
+            for kind in ("frame", "call"):
+                sub = tbl.get(kind)
+                if sub is None:
+                    continue
+                if not isinstance(sub, dict):
+                    raise self._err(f"[{trace!r}].{kind} must be a table of entries")
+                for idx, ent in sub.items():
+                    key = f"{kind}.{idx}"
+                    try:
+                        parse_key(key)
+                    except ValueError as e:
+                        raise self._err(f"[{trace!r}]: {e}") from None
+                    self._validate_entry(trace, key, ent)
+
+    def _validate_entry(self, trace: str, key: str, ent) -> None:
+        where = f"[{trace!r}].{key}"
+        if not isinstance(ent, dict):
+            raise self._err(f"{where} must be a table, e.g. {{ mode = \"exact\" }}")
+        for k in ent:
+            if k not in _ENTRY_KEYS:
+                raise self._err(f"{where}: unknown key {k!r} "
+                                f"(allowed: {', '.join(sorted(_ENTRY_KEYS))})")
+        mode = ent.get("mode", "exact")
+        if mode not in imagecmp.MODES:
+            raise self._err(f"{where}: mode {mode!r} is not one of {', '.join(imagecmp.MODES)}")
+        if "limit" in ent and not isinstance(ent["limit"], (int, float)):
+            raise self._err(f"{where}: limit must be a number")
+        if "max_pixels" in ent and (not isinstance(ent["max_pixels"], int) or ent["max_pixels"] < 0):
+            raise self._err(f"{where}: max_pixels must be a non-negative integer")
+        if mode != "exact" and "limit" not in ent:
+            raise self._err(f"{where}: mode {mode!r} needs a limit")
+
+    # ---- queries
+
+    def traces(self) -> list:
+        """Trace names in file order."""
+        return list(self.doc.keys())
+
+    def has(self, trace: str) -> bool:
+        return trace in self.doc
+
+    def options(self, trace: str) -> dict:
+        """Run options of a trace: ``size`` (tuple or None) and ``backend`` (str or None)."""
+        tbl = self.doc.get(trace, {})
+        return {"size": parse_size(tbl.get("size")), "backend": tbl.get("backend")}
+
+    def entries(self, trace: str) -> list:
+        """The :class:`Entry` list of a trace, in file order. A table with no ``frame``/
+        ``call`` entries means one unrecorded ``frame.last`` exact entry (so adding
+        ``["new.trace"]`` and running ``--update`` records it)."""
+        tbl = self.doc[trace]
+        out = []
+        for kind in ("frame", "call"):
+            for idx, ent in (tbl.get(kind) or {}).items():
+                key = f"{kind}.{idx}"
+                out.append(self._entry(trace, key, ent, tbl))
+        if not out:
+            out.append(self._entry(trace, "frame.last", {}, tbl))
+        return out
+
+    def _entry(self, trace, key, ent, tbl) -> Entry:
+        g = ent.get("golden")
+        return Entry(
+            folder=self.folder, trace=trace, key=key,
+            mode=str(ent.get("mode", "exact")),
+            sha256=str(ent["sha256"]) if "sha256" in ent else None,
+            limit=float(ent["limit"]) if "limit" in ent else None,
+            max_pixels=int(ent.get("max_pixels", 0)),
+            skip=_s(ent.get("skip", tbl.get("skip"))),
+            broken=_s(ent.get("broken", tbl.get("broken"))),
+            golden=os.path.join(self.folder, str(g)) if g else golden_path(self.folder, trace, key),
+        )
+
+    # ---- edits (tomlkit keeps everything else as written)
+
+    def add_trace(self, trace: str, key: str = "frame.last", mode: str = "exact") -> None:
+        """Add ``[trace] key = { mode = ... }`` if the trace has no table yet."""
+        import tomlkit
+
+        if trace in self.doc:
+            return
+        tbl = tomlkit.table()
+        kind, idx = key.split(".", 1)
+        sub = tomlkit.table(is_super_table=True)
+        it = tomlkit.inline_table()
+        it["mode"] = mode
+        sub[idx] = it
+        tbl[kind] = sub
+        self.doc[trace] = tbl
+        self.dirty = True
+
+    def record(self, entry: Entry, image: np.ndarray) -> bool:
+        """Store ``image`` as the new expectation of ``entry``: the golden PNG, and for
+        ``exact`` the sha256. Returns True if anything changed."""
+        import tomlkit
+
+        digest = imagecmp.pixel_sha256(image)
+        changed = False
+        old_png = None
+        if os.path.exists(entry.golden):
+            try:
+                old_png = imagecmp.pixel_sha256(imagecmp.load_png(entry.golden))
+            except Exception:  # unreadable golden: rewrite it
+                old_png = None
+        if old_png != digest:
+            os.makedirs(os.path.dirname(entry.golden), exist_ok=True)
+            imagecmp.save_png(entry.golden, image)
+            changed = True
+        tbl = self.doc[entry.trace]
+        kind, idx = entry.key.split(".", 1)
+        if kind not in tbl:
+            tbl[kind] = tomlkit.table(is_super_table=True)
+        sub = tbl[kind]
+        if idx not in sub:
+            it = tomlkit.inline_table()
+            it["mode"] = entry.mode
+            sub[idx] = it
+            self.dirty = True
+        ent = sub[idx]
+        if entry.mode == "exact" and ent.get("sha256") != digest:
+            ent["sha256"] = digest
+            self.dirty = True
+            changed = True
+        entry.sha256 = digest if entry.mode == "exact" else entry.sha256
+        return changed
+
+    def save(self) -> None:
+        if not self.dirty:
+            return
+        import tomlkit
+
+        os.makedirs(os.path.dirname(self.path), exist_ok=True)
+        with open(self.path, "w", encoding="utf-8", newline="\n") as f:
+            f.write(tomlkit.dumps(self.doc))
+        self.exists = True
+        self.dirty = False
+
+
+def _s(v) -> Optional[str]:
+    return None if v is None else str(v)
+
+
+# ---------------------------------------------------------------- rendering
+
+
+class _CallGrabber:
+    """Observer: copies the colour buffer after the selected calls and counts calls
+    (for the progress bar)."""
+
+    def __init__(self, calls: set, on_progress=None):
+        self.calls = calls
+        self.images: dict = {}
+        self.count = 0
+        self.on_progress = on_progress
+
+    def on_call(self, call_no, name, args, span, device):
+        self.count = call_no + 1
+        if call_no in self.calls:
+            self.images[call_no] = np.array(device.backend.read(), dtype=np.uint8, copy=True)
+        if self.on_progress is not None:
+            self.on_progress(self.count)
+
+
+def render_keys(trace_path: str, keys, size=None, backend: Optional[str] = None,
+                on_progress=None) -> dict:
+    """Run the trace once and return ``{key: (H, W, 4) uint8}`` for every requested key.
+
+    Raises TraceError on trace errors and KeyError-free ``LookupError`` with a readable
+    message when a frame or call never happens."""
+    import tracevm.api as tv
+
+    parsed = [(k, parse_key(k)) for k in keys]
+    calls = {i for k, (kind, i) in parsed if kind == "call"}
+    grab = _CallGrabber(calls, on_progress)
+    kw = {"size": size, "observer": grab}
+    if backend:
+        kw["backend"] = backend
+    result = tv.run(trace_path, **kw)
+    out = {}
+    for key, (kind, i) in parsed:
+        if kind == "frame" and i is None:
+            out[key] = np.asarray(result.image, dtype=np.uint8)
+        elif kind == "frame":
+            if i >= len(result.frames):
+                raise LookupError(f"{key}: the trace presents {len(result.frames)} frame(s)")
+            out[key] = np.asarray(result.frames[i], dtype=np.uint8)
+        else:
+            if i not in grab.images:
+                raise LookupError(f"{key}: call {i} never executed (the trace executed "
+                                  f"{result.call_count} call(s))")
+            out[key] = grab.images[i]
+    return out
+
+
+# ---------------------------------------------------------------- checking
+
+
+@dataclass
+class Outcome:
+    """The result of one entry. status: ``pass``, ``fail``, ``error``, ``skip``, ``xfail``
+    (broken and failing, as expected), ``xpass`` (broken but passing), ``updated``."""
+
+    entry: Entry
+    status: str
+    message: str = ""
+    comparison: Optional[imagecmp.Comparison] = None
+    obtained: Optional[np.ndarray] = None
+    expected: Optional[np.ndarray] = None
+    report_dir: Optional[str] = None
+    seconds: float = 0.0
+
+    @property
+    def failed(self) -> bool:
+        return self.status in ("fail", "error")
+
+
+def check_image(entry: Entry, image: np.ndarray) -> Outcome:
+    """Compare one rendered image with its expectation (no side effects)."""
+    expected = None
+    if os.path.exists(entry.golden):
+        try:
+            expected = imagecmp.load_png(entry.golden)
+        except Exception as e:
+            return Outcome(entry, "fail", f"cannot read golden {_rel(entry.golden)}: {e}",
+                           obtained=image)
+    if entry.mode == "exact":
+        if not entry.sha256:
+            return Outcome(entry, "fail", "no sha256 recorded (run with --update)",
+                           obtained=image, expected=expected)
+        cmp_ = imagecmp.compare(image, expected, "exact", sha256=entry.sha256)
+        if cmp_.ok and expected is not None and imagecmp.pixel_sha256(expected) != entry.sha256:
+            # The hash decides, but a golden PNG that disagrees with it has been altered
+            # (or is stale): fail so nobody trusts the wrong picture.
+            cmp_ = imagecmp.compare(image, expected, "exact")
+            cmp_.message = (f"golden {_rel(entry.golden)} does not match the recorded sha256 "
+                            f"(the render does): {cmp_.summary()}")
+        return Outcome(entry, "pass" if cmp_.ok else "fail", cmp_.message, cmp_, image, expected)
+    if expected is None:
+        return Outcome(entry, "fail", f"golden image {_rel(entry.golden)} is missing "
+                       f"(run with --update)", obtained=image)
+    cmp_ = imagecmp.compare(image, expected, entry.mode, limit=entry.limit,
+                            max_pixels=entry.max_pixels)
+    return Outcome(entry, "pass" if cmp_.ok else "fail", cmp_.message, cmp_, image, expected)
+
+
+def apply_labels(outcome: Outcome) -> Outcome:
+    """Turn outcomes of ``broken`` entries into xfail / xpass."""
+    if outcome.entry.broken is not None:
+        if outcome.status in ("fail", "error"):
+            outcome.status = "xfail"
+            outcome.message = f"broken: {outcome.entry.broken} ({outcome.message})"
+        elif outcome.status == "pass":
+            outcome.status = "xpass"
+            outcome.message = f"broken but passes: {outcome.entry.broken}"
+    return outcome
+
+
+def write_failure_images(out_dir: str, outcome: Outcome) -> str:
+    """Write ``obtained.png``, ``expected.png`` and ``diff.png`` of a failure into
+    ``out_dir/<slug>/``; returns that folder."""
+    d = os.path.join(out_dir, outcome.entry.slug)
+    os.makedirs(d, exist_ok=True)
+    for name in ("obtained.png", "expected.png", "diff.png"):
+        p = os.path.join(d, name)
+        if os.path.exists(p):
+            os.remove(p)
+    if outcome.obtained is not None:
+        imagecmp.save_png(os.path.join(d, "obtained.png"), outcome.obtained)
+    if outcome.expected is not None:
+        imagecmp.save_png(os.path.join(d, "expected.png"), outcome.expected)
+    if outcome.obtained is not None and outcome.expected is not None:
+        lim = int(outcome.entry.limit or 0) if outcome.entry.mode == "max_abs" else 0
+        imagecmp.save_png(os.path.join(d, "diff.png"),
+                          imagecmp.diff_image(outcome.obtained, outcome.expected, lim))
+    outcome.report_dir = d
+    return d
+
+
+# ---------------------------------------------------------------- discovery
+
+
+@dataclass
+class Job:
+    """One trace to run: its expectations, the entries to check, and the file."""
+
+    expectations: Expectations
+    trace: str
+    entries: list
+
+
+def discover(paths, add_missing: bool = False) -> tuple:
+    """Resolve command-line PATHS to jobs. A folder contributes every trace its
+    ``expectations.toml`` lists, and its subfolders likewise (``golden/`` and hidden
+    folders excepted); a ``.trace`` file contributes its own entries; an
+    ``expectations.toml`` its folder. Returns ``(jobs, unlisted, problems)``: traces found
+    without an entry, and messages about names that do not exist. With ``add_missing``,
+    unlisted traces get a ``frame.last`` exact entry (written by ``--update``)."""
+    files: dict = {}
+    jobs: list = []
+    unlisted: list = []
+    problems: list = []
+    seen = set()
+
+    def exp_for(folder):
+        folder = os.path.abspath(folder)
+        if folder not in files:
+            files[folder] = Expectations.load(folder)
+        return files[folder]
+
+    def add_job(ex, trace):
+        k = (ex.folder, trace)
+        if k in seen:
+            return
+        seen.add(k)
+        jobs.append(Job(ex, trace, ex.entries(trace)))
+
+    def do_folder(folder):
+        ex = exp_for(folder)
+        for t in ex.traces():
+            add_job(ex, t)
+        try:
+            names = sorted(os.listdir(folder))
+        except OSError as e:
+            problems.append(f"cannot list {folder}: {e.strerror}")
+            return
+        for n in names:
+            p = os.path.join(folder, n)
+            if n.endswith(".trace") and os.path.isfile(p) and not ex.has(n):
+                if add_missing:
+                    ex.add_trace(n)
+                    add_job(ex, n)
+                else:
+                    unlisted.append(_rel(p))
+        for n in names:
+            p = os.path.join(folder, n)
+            if os.path.isdir(p) and n != GOLDEN_DIR and not n.startswith(".") \
+                    and n != "__pycache__":
+                do_folder(p)
+
+    for p in paths:
+        if os.path.isdir(p):
+            do_folder(p)
+        elif os.path.basename(p) == EXPECTATIONS_NAME and os.path.isfile(p):
+            ex = exp_for(os.path.dirname(p) or ".")
+            for t in ex.traces():
+                add_job(ex, t)
+        elif os.path.isfile(p):
+            folder, name = os.path.split(os.path.abspath(p))
+            ex = exp_for(folder)
+            if not ex.has(name):
+                if add_missing:
+                    ex.add_trace(name)
+                else:
+                    problems.append(f"{_rel(p)}: no entry in {_rel(ex.path)} "
+                                    f"(add [\"{name}\"] or use --update --add)")
+                    continue
+            add_job(ex, name)
+        else:
+            problems.append(f"{p}: no such file or directory")
+    return jobs, unlisted, problems
+
+
+# ---------------------------------------------------------------- progress
+
+
+class Progress:
+    """A progress bar on a terminal (traces done, and calls of the running trace);
+    otherwise one plain line per trace. Always a one-line summary at the end."""
+
+    def __init__(self, total: int, stream=None, tty: Optional[bool] = None, quiet: bool = False):
+        self.stream = stream or sys.stdout
+        self.total = total
+        self.done = 0
+        self.tty = self.stream.isatty() if tty is None else tty
+        self.quiet = quiet
+        self.current = ""
+        self._last = 0.0
+        self._width = 0
+
+    def _bar(self, calls: Optional[int] = None) -> None:
+        cols = shutil.get_terminal_size((80, 20)).columns
+        n = 24
+        filled = int(n * self.done / self.total) if self.total else n
+        extra = f" {calls} calls" if calls else ""
+        line = f"[{'#' * filled}{'.' * (n - filled)}] {self.done}/{self.total} {self.current}{extra}"
+        line = line[: max(cols - 1, 10)]
+        pad = max(self._width - len(line), 0)
+        self.stream.write("\r" + line + " " * pad)
+        self.stream.flush()
+        self._width = len(line)
+
+    def _clear(self) -> None:
+        if self._width:
+            self.stream.write("\r" + " " * self._width + "\r")
+            self._width = 0
+
+    def start(self, name: str) -> None:
+        self.current = name
+        if self.tty and not self.quiet:
+            self._bar()
+
+    def calls(self, n: int) -> None:
+        """Called by the observer; redraws at most 10 times a second."""
+        if not self.tty or self.quiet:
+            return
+        now = time.monotonic()
+        if now - self._last >= 0.1:
+            self._last = now
+            self._bar(n)
+
+    def finish_trace(self, line: str, details=(), important: bool = False) -> None:
+        self.done += 1
+        if self.tty:
+            self._clear()
+            if important or not self.quiet:
+                if important:
+                    self.stream.write(line + "\n")
+                    for d in details:
+                        self.stream.write("    " + d + "\n")
+            if not self.quiet:
+                self._bar()
+        elif important or not self.quiet:
+            self.stream.write(line + "\n")
+            for d in details:
+                self.stream.write("    " + d + "\n")
+        self.stream.flush()
+
+    def summary(self, line: str) -> None:
+        if self.tty:
+            self._clear()
+        self.stream.write(line + "\n")
+        self.stream.flush()
+
+
+# ---------------------------------------------------------------- the runner
+
+
+@dataclass
+class TestRun:
+    """Everything one ``tracevm test`` invocation produced."""
+
+    outcomes: list = field(default_factory=list)
+    unlisted: list = field(default_factory=list)
+    problems: list = field(default_factory=list)
+    report: Optional[str] = None
+    seconds: float = 0.0
+
+    def counts(self) -> dict:
+        c: dict = {}
+        for o in self.outcomes:
+            c[o.status] = c.get(o.status, 0) + 1
+        return c
+
+    @property
+    def ok(self) -> bool:
+        return not self.problems and not any(o.failed for o in self.outcomes)
+
+    def summary_line(self) -> str:
+        c = self.counts()
+        parts = []
+        for status, word in (("pass", "passed"), ("updated", "updated"), ("fail", "failed"),
+                             ("error", "errors"), ("skip", "skipped"),
+                             ("xfail", "broken (expected failure)"),
+                             ("xpass", "broken but passing")):
+            if c.get(status):
+                parts.append(f"{c[status]} {word}")
+        if self.problems:
+            parts.append(f"{len(self.problems)} problem(s)")
+        if not parts:
+            parts.append("nothing to test")
+        s = f"tracevm test: {', '.join(parts)} in {self.seconds:.2f} s"
+        if self.unlisted:
+            s += f" ({len(self.unlisted)} trace(s) without expectations not run)"
+        return s
+
+
+_STATUS_WORD = {"pass": "PASS", "fail": "FAIL", "error": "ERROR", "skip": "SKIP",
+                "xfail": "XFAIL", "xpass": "XPASS", "updated": "UPDATED"}
+
+
+def run_tests(paths, update: bool = False, add_missing: bool = False,
+              output: str = DEFAULT_OUTPUT, backend: Optional[str] = None,
+              size=None, stream=None, tty: Optional[bool] = None,
+              quiet: bool = False, keep_images: bool = False) -> TestRun:
+    """Run every expectation under ``paths``; write failure images and ``index.html``
+    under ``output``. With ``update``, record the renders as the new expectations
+    (skip/broken entries are left alone) and rewrite the expectation files in place."""
+    from . import report
+
+    t0 = time.monotonic()
+    run = TestRun()
+    jobs, run.unlisted, run.problems = discover(paths, add_missing=add_missing and update)
+    prog = Progress(len(jobs), stream, tty, quiet)
+    for p in run.problems:
+        prog.summary(f"tracevm test: error: {p}")
+    touched = {}
+    for job in jobs:
+        name = _rel(os.path.join(job.expectations.folder, job.trace))
+        prog.start(name)
+        ts = time.monotonic()
+        outcomes = _run_job(job, update, backend, size, prog)
+        dt = time.monotonic() - ts
+        for o in outcomes:
+            o.seconds = dt
+            if o.failed or keep_images and o.obtained is not None and o.status != "skip":
+                write_failure_images(output, o)
+        if update:
+            touched[job.expectations.folder] = job.expectations
+        run.outcomes.extend(outcomes)
+        worst = _worst(outcomes)
+        details = [f"{o.entry.key}: {_STATUS_WORD[o.status]} {o.message}".rstrip()
+                   for o in outcomes if o.status != "pass"]
+        prog.finish_trace(f"{_STATUS_WORD[worst]:7s} {name} ({dt:.2f} s)", details,
+                          important=worst in ("fail", "error", "xpass"))
+    for ex in touched.values():
+        ex.save()
+    run.seconds = time.monotonic() - t0
+    failures = [o for o in run.outcomes if o.failed]
+    index = os.path.join(output, "index.html")
+    if failures or (keep_images and run.outcomes):
+        run.report = report.write_report(output, run.outcomes, run.summary_line())
+    elif os.path.exists(index):
+        # A stale report from an earlier failing run would contradict this one.
+        run.report = report.write_report(output, run.outcomes, run.summary_line())
+    report.prune_stale(output, {o.entry.slug for o in run.outcomes if o.report_dir})
+    line = run.summary_line()
+    if run.report and failures:
+        line += f"; report: {_rel(run.report)}"
+    prog.summary(line)
+    return run
+
+
+def _worst(outcomes) -> str:
+    order = ["error", "fail", "xpass", "updated", "xfail", "skip", "pass"]
+    return min((o.status for o in outcomes), key=order.index, default="pass")
+
+
+def _run_job(job: Job, update: bool, backend, size, prog) -> list:
+    ex = job.expectations
+    entries = job.entries
+    runnable = [e for e in entries if e.skip is None]
+    outs = [Outcome(e, "skip", f"skip: {e.skip}") for e in entries if e.skip is not None]
+    if not runnable:
+        return outs
+    path = os.path.join(ex.folder, job.trace)
+    if not os.path.isfile(path):
+        return outs + [apply_labels(Outcome(e, "error", f"trace file {_rel(path)} not found"))
+                       for e in runnable]
+    opts = ex.options(job.trace)
+    try:
+        images = render_keys(path, [e.key for e in runnable], size=size or opts["size"],
+                             backend=backend or opts["backend"], on_progress=prog.calls)
+    except TraceError as e:
+        msg = "\n".join(d.format() for d in e.diagnostics) or str(e)
+        return outs + [apply_labels(Outcome(en, "error", msg)) for en in runnable]
+    except LookupError as e:
+        return outs + [apply_labels(Outcome(en, "error", str(e.args[0]))) for en in runnable]
+    for en in runnable:
+        img = images[en.key]
+        if update and en.broken is None:
+            changed = ex.record(en, img)
+            outs.append(Outcome(en, "updated" if changed else "pass",
+                                "recorded" if changed else "", obtained=img))
+            continue
+        outs.append(apply_labels(check_image(en, img)))
+    return outs
+
+
+# ---------------------------------------------------------------- command line
+
+
+def add_test_arguments(parser: argparse.ArgumentParser) -> None:
+    """Options of ``tracevm test``."""
+    parser.add_argument("paths", nargs="*", default=None, metavar="PATH",
+                        help="folders (with expectations.toml), trace files or "
+                             "expectations.toml files (default: traces/ if it exists, else .)")
+    parser.add_argument("--update", action="store_true",
+                        help="record the renders as the new expectations (sha256 and golden "
+                             "PNGs), keeping the files' comments and order")
+    parser.add_argument("--add", action="store_true",
+                        help="with --update: add a frame.last exact entry for traces that "
+                             "have none")
+    parser.add_argument("--output", "-O", default=DEFAULT_OUTPUT, metavar="DIR",
+                        help=f"where failure images and index.html go (default {DEFAULT_OUTPUT}/)")
+    parser.add_argument("--keep-images", action="store_true",
+                        help="write obtained/expected/diff images for every entry, not only failures")
+    if "--backend" not in parser._option_string_actions:
+        parser.add_argument("--backend", default=None,
+                            help="renderer (default: the trace's entry, else numpy)")
+    if "--size" not in parser._option_string_actions:
+        parser.add_argument("--size", default=None, metavar="WxH",
+                            help="render target size for every trace (overrides entries)")
+    parser.add_argument("--quiet", "-q", action="store_true",
+                        help="print only failures and the summary")
+
+
+def cmd_test(args: argparse.Namespace) -> int:
+    """``tracevm test``: 0 when every entry passes (skips and broken ones allowed), 1 on a
+    failure or a trace/expectations error, 2 on a bad size."""
+    paths = getattr(args, "paths", None) or (["traces"] if os.path.isdir("traces") else ["."])
+    try:
+        size = parse_size(getattr(args, "size", None))
+    except ValueError as e:
+        print(f"tracevm test: error: {e}", file=sys.stderr)
+        return 2
+    if getattr(args, "add", False) and not getattr(args, "update", False):
+        print("tracevm test: error: --add needs --update", file=sys.stderr)
+        return 2
+    try:
+        run = run_tests(paths, update=getattr(args, "update", False),
+                        add_missing=getattr(args, "add", False),
+                        output=getattr(args, "output", None) or DEFAULT_OUTPUT,
+                        backend=getattr(args, "backend", None), size=size,
+                        quiet=getattr(args, "quiet", False),
+                        keep_images=getattr(args, "keep_images", False))
+    except ExpectationsError as e:
+        print(f"tracevm test: error: {e}", file=sys.stderr)
+        return 1
+    return 0 if run.ok else 1
