@@ -130,6 +130,12 @@ class Stage:
     bump: Optional[Bump] = None
     # Where the stage came from, for explain/dump: e.g. "D3D stage 1" or "GL unit 1 (COMBINE)".
     origin: str = ""
+    # D3DTOP_PREMODULATE (see lower_d3d): on the stage *after* a premodulate stage,
+    # ``texture_scale_unit`` names the unit whose texel multiplies this stage's TEXTURE texel
+    # (all four channels) before any operand reads it. ``premodulate`` marks the
+    # premodulate stage itself (informational; its channels already hold SELECTARG1).
+    texture_scale_unit: Optional[int] = None
+    premodulate: bool = False
 
 
 @dataclass(frozen=True)
@@ -154,6 +160,8 @@ class CombinerProgram:
                         used.add(st.unit)
                     elif a.source is Source.TEXTURE_N:
                         used.add(a.unit)
+            if st.texture_scale_unit is not None:
+                used.add(st.texture_scale_unit)
         return used
 
 

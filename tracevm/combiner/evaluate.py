@@ -1,0 +1,300 @@
+"""The vectorised combiner: runs a :class:`~tracevm.combiner.program.CombinerProgram` over a
+batch of fragments.
+
+All values are ``(4, n)`` float32 planes (structure of arrays); an operand is a ``(3, n)``
+or broadcastable ``(1, n)`` / ``(3, 1)`` plane for the RGB group and ``(n,)`` (or a scalar
+plane) for the alpha group, so no Python code runs per fragment. The semantics are those of
+``program.py``'s docstring:
+
+* every stage computes ``clamp(f(args) * scale)`` per channel group (GL 1.5 §3.8.13; Wine
+  ``shader_glsl_ffp_fragment_op`` applies the x2/x4 before the saturate);
+* PREVIOUS on the first stage is PRIMARY;
+* BUMP stages are evaluated first, in program order: each samples its own unit and adds
+  the rotated (du', dv') to its target unit's coordinates (and, for the luminance variant,
+  scales the target's texel by ``clamp(l * lscale + loffset)``). Hardware fetches every
+  texture before combining -- Mesa swrast ``_swrast_texture_span`` computes all bump
+  offsets before sampling the other units -- so the perturbation applies to every read of
+  the target, whichever stage reads it. The bump stage itself passes PREVIOUS through
+  (semantics.md §2 item 5; ATI_envmap_bumpmap as implemented by Mesa).
+* every other unit is sampled lazily, once, the first time an operand reads it.
+
+Precision. ``"float32"``: plain float32 arithmetic, no quantisation. ``"unorm8"``: the
+inputs (primary, secondary, constant, texels) and every stage result are quantised to
+``k/255`` by rounding ``x*255`` half up; exact halves, which ADD_SIGNED's 0.5 bias produces
+from 8-bit inputs, are resolved upward with a 1e-3 LSB margin so float32 round-off cannot
+flip them. The 0.5 bias stays exactly 0.5: whether DX6-era 8-bit hardware subtracted 128/255
+is unconfirmed (semantics.md §6; the DX7 software rasterizer ``ctxblend.mcp`` subtracts 128,
+Mesa 7 swrast subtracts 0.5 in float and quantises between units).
+"""
+from __future__ import annotations
+
+from typing import Optional
+
+import numpy as np
+
+from .program import CombinerProgram, Op, Source, Stage
+from ..texture.sample import sample
+
+_F32 = np.float32
+_HALF = _F32(0.5)
+_ONE = _F32(1.0)
+
+
+def quantize_unorm8(x: np.ndarray) -> np.ndarray:
+    """Round a [0, 1] plane to k/255 (half up, see the module docstring). float32 out."""
+    x = np.clip(x, 0.0, 1.0)
+    return (np.floor(x * _F32(255.0) + _F32(0.501)) / _F32(255.0)).astype(_F32)
+
+
+def _identity(x: np.ndarray) -> np.ndarray:
+    return np.asarray(x, _F32)
+
+
+class _Texels:
+    """Lazy, cached texture reads of one batch."""
+
+    def __init__(self, units, frags, api, quant, probe, pidx):
+        self.units = units
+        self.frags = frags
+        self.api = api
+        self.quant = quant
+        self.probe = probe
+        self.pidx = pidx
+        self.n = frags.n
+        self.raw_cache: dict = {}
+        self.color_cache: dict = {}
+        self.offsets: dict = {}   # unit -> (du', dv') planes (n,)
+        self.lscale: dict = {}    # unit -> L' plane (n,)
+
+    def _unit(self, u):
+        if u is None or u < 0 or u >= len(self.units):
+            return None
+        return self.units[u]
+
+    def raw(self, u) -> np.ndarray:
+        """The filtered texel of unit ``u`` as stored, (4, n): signed du/dv kept."""
+        if u in self.raw_cache:
+            return self.raw_cache[u]
+        unit = self._unit(u)
+        coords = self.frags.coords[u] if (u is not None and 0 <= u < len(self.frags.coords)) else None
+        if unit is None or unit.texture is None or coords is None:
+            # Lowering never lets a program read a unit without texture or coordinates; if
+            # it happens anyway, read (1, 1, 1, 1) -- the DX7 docs' missing-texture value --
+            # rather than fail.
+            val = np.ones((4, self.n), _F32)
+        else:
+            coords = np.asarray(coords, _F32)
+            off = self.offsets.get(u)
+            if off is not None:
+                coords = coords.copy()
+                coords[0] += off[0]
+                coords[1] += off[1]
+            derivs = self.frags.derivs[u] if u < len(self.frags.derivs) else None
+            val = sample(unit, coords, derivs, api=self.api, probe=self.probe,
+                         probe_index=self.pidx, unit_index=u)
+        self.raw_cache[u] = val
+        return val
+
+    def color(self, u) -> np.ndarray:
+        """Unit ``u``'s texel as a colour source, (4, n) in [0, 1]."""
+        if u in self.color_cache:
+            return self.color_cache[u]
+        val = self.raw(u)
+        unit = self._unit(u)
+        tex = unit.texture if unit is not None else None
+        if tex is not None and tex.is_bump and self.api == "gl":
+            # ATI_envmap_bumpmap table 3.23: a DUDV texture read as a colour is (0,0,0,1).
+            # D3D returns the raw channels (Wine samples the bump texture like any other).
+            val = np.zeros_like(val)
+            val[3] = 1.0
+        ls = self.lscale.get(u)
+        if ls is not None:
+            # BUMPENVMAPLUMINANCE: Wine scales all four components (semantics.md §2.4).
+            val = val * ls[None, :]
+        val = self.quant(np.clip(val, 0.0, 1.0))
+        self.color_cache[u] = val
+        return val
+
+    def add_bump(self, target, dup, dvp, lum):
+        if target in self.raw_cache or target in self.color_cache:
+            # The target was already fetched (possible only when a bump unit is itself the
+            # target of an earlier bump unit): re-fetch with the new offset.
+            self.raw_cache.pop(target, None)
+            self.color_cache.pop(target, None)
+        old = self.offsets.get(target)
+        self.offsets[target] = (dup, dvp) if old is None else (old[0] + dup, old[1] + dvp)
+        if lum is not None:
+            old_l = self.lscale.get(target)
+            self.lscale[target] = lum if old_l is None else old_l * lum
+
+
+def _src(operand, stage: Stage, ctx: _Texels, prev, primary, secondary, const, stage_tex):
+    s = operand.source
+    if s is Source.PREVIOUS:
+        return prev
+    if s is Source.PRIMARY:
+        return primary
+    if s is Source.SECONDARY:
+        return secondary
+    if s is Source.TEXTURE:
+        return stage_tex()
+    if s is Source.TEXTURE_N:
+        return ctx.color(operand.unit)
+    if s is Source.CONSTANT:
+        return const
+    if s is Source.ZERO:
+        return np.zeros((4, 1), _F32)
+    return np.ones((4, 1), _F32)  # Source.ONE
+
+
+def _rgb_operand(operand, src):
+    v = src[3:4] if operand.alpha else src[0:3]
+    return (_ONE - v) if operand.invert else v
+
+
+def _alpha_operand(operand, src):
+    v = src[3]
+    return (_ONE - v) if operand.invert else v
+
+
+def _apply(op: Op, a, n_rgb: Optional[int]):
+    """``f(args)`` of program.py's table. For DOT3, ``a`` are RGB planes; ``n_rgb`` is None
+    for the RGB group (result replicated as (1, n)) or "alpha" mode (result (n,))."""
+    if op is Op.REPLACE:
+        return a[0]
+    if op is Op.MODULATE:
+        return a[0] * a[1]
+    if op is Op.ADD:
+        return a[0] + a[1]
+    if op is Op.ADD_SIGNED:
+        return a[0] + a[1] - _HALF
+    if op is Op.SUBTRACT:
+        return a[0] - a[1]
+    if op is Op.INTERPOLATE:
+        return a[0] * a[2] + a[1] * (_ONE - a[2])
+    if op is Op.DOT3:
+        x, y = np.broadcast_arrays(a[0], a[1])
+        if x.shape[0] != 3:
+            x = np.broadcast_to(x, (3,) + x.shape[1:])
+            y = np.broadcast_to(y, (3,) + y.shape[1:])
+        d = _F32(4.0) * np.sum((x - _HALF) * (y - _HALF), axis=0, dtype=_F32)
+        return d if n_rgb == "alpha" else d[None, :]
+    if op is Op.MODULATE_ADD:
+        return a[0] * a[2] + a[1]
+    if op is Op.MODULATE_SIGNED_ADD:
+        return a[0] * a[2] + a[1] - _HALF
+    if op is Op.MODULATE_SUBTRACT:
+        return a[0] * a[2] - a[1]
+    if op is Op.ADD4:
+        return a[0] * a[1] + a[2] * a[3]
+    if op is Op.ADD4_SIGNED:
+        return a[0] * a[1] + a[2] * a[3] - _HALF
+    raise ValueError(f"unknown combiner op {op!r}")  # pragma: no cover
+
+
+def _at(v, i, width):
+    """Value of plane ``v`` at fragment ``i`` as Python floats (an RGB tuple for width 3).
+    Planes may be broadcastable: (3, n), (1, n), (3, 1), (n,) or (1,)."""
+    v = np.asarray(v)
+    if width == 3:
+        col = v[:, i if v.shape[1] > 1 else 0]
+        return tuple(float(c) for c in np.broadcast_to(col, (3,)))
+    if v.ndim == 0:
+        return float(v)
+    return float(v[i] if v.shape[0] > 1 else v[0])
+
+
+def evaluate(program: CombinerProgram, units: list, frags, *, api: str,
+             precision: str = "float32", probe=None) -> np.ndarray:
+    """Run ``program`` on ``frags`` (a FragmentInputs of n fragments).
+
+    units: the 8 TextureUnits of the draw. api: "gl" or "d3d". precision: "float32" or
+    "unorm8" (see the module docstring). probe: None or an object with ``index`` (int
+    fragment index in this batch, or None) and ``record(kind, **data)``.
+    Returns (4, n) float32 RGBA in [0, 1].
+    """
+    n = frags.n
+    quant = quantize_unorm8 if precision == "unorm8" else _identity
+    primary = quant(np.clip(np.asarray(frags.primary, _F32), 0.0, 1.0))
+    secondary = quant(np.clip(np.asarray(frags.secondary, _F32), 0.0, 1.0))
+    pidx = getattr(probe, "index", None) if probe is not None else None
+    if pidx is not None and not (0 <= pidx < n):
+        pidx = None
+    rec = probe is not None and pidx is not None
+    ctx = _Texels(units, frags, api, quant, probe if rec else None, pidx)
+
+    # Pass 1: bump stages, so every read of a target unit sees its perturbed coordinates.
+    for st in program.stages:
+        if st.kind != "bump" or st.bump is None or st.unit is None:
+            continue
+        raw = ctx.raw(st.unit)
+        m00, m01, m10, m11 = (_F32(m) for m in st.bump.matrix)
+        du, dv = raw[0], raw[1]
+        # du' = m00*du + m10*dv, dv' = m01*du + m11*dv (program.py; Wine GLSL/ARB/ATI).
+        dup = (m00 * du + m10 * dv).astype(_F32)
+        dvp = (m01 * du + m11 * dv).astype(_F32)
+        lum = None
+        if st.bump.luminance:
+            lum = np.clip(raw[2] * _F32(st.bump.lscale) + _F32(st.bump.loffset), 0.0, 1.0).astype(_F32)
+        ctx.add_bump(st.bump.target_unit, dup, dvp, lum)
+
+    prev = primary
+    for i, st in enumerate(program.stages):
+        if st.kind == "bump":
+            if rec:
+                probe.record("stage", stage=i, origin=st.origin, kind=st.kind, rgb_args=[],
+                             alpha_args=[], rgb=_at(prev[0:3], pidx, 3),
+                             alpha=_at(prev[3], pidx, 1))
+            continue
+        const = quant(np.clip(np.asarray(st.constant, _F32).reshape(4, 1), 0.0, 1.0))
+        tex_holder: list = []
+
+        def stage_tex(st=st, holder=tex_holder):
+            if not holder:
+                t = ctx.color(st.unit)
+                if st.texture_scale_unit is not None:
+                    # D3DTOP_PREMODULATE of the previous stage (lower_d3d).
+                    t = quant(t * ctx.color(st.texture_scale_unit))
+                holder.append(t)
+            return holder[0]
+
+        def src(op):
+            return _src(op, st, ctx, prev, primary, secondary, const, stage_tex)
+
+        rgb_args = [_rgb_operand(op, src(op)) for op in st.rgb.args]
+        rgb = _apply(st.rgb.op, rgb_args, None)
+        if st.alpha.op is Op.DOT3:
+            # DOT3 in the alpha group takes the dot product of the operands' RGB
+            # (program.py; DOT3_RGBA and D3DTOP_DOTPRODUCT3, Wine utils.c).
+            alpha_args = [_rgb_operand(op, src(op)) for op in st.alpha.args]
+            alpha = _apply(Op.DOT3, alpha_args, "alpha")
+        else:
+            alpha_args = [_alpha_operand(op, src(op)) for op in st.alpha.args]
+            alpha = _apply(st.alpha.op, alpha_args, "alpha")
+        res = np.empty((4, n), _F32)
+        # Scale before clamp (GL 1.5 §3.8.13, Wine).
+        res[0:3] = np.clip(rgb * _F32(st.rgb.scale), 0.0, 1.0)
+        res[3] = np.clip(alpha * _F32(st.alpha.scale), 0.0, 1.0)
+        res = quant(res)
+        if rec:
+            aw = 3 if st.alpha.op is Op.DOT3 else 1
+            probe.record("stage", stage=i, origin=st.origin, kind=st.kind,
+                         rgb_args=[_at(a, pidx, 3) for a in rgb_args],
+                         alpha_args=[_at(a, pidx, aw) for a in alpha_args],
+                         rgb=_at(res[0:3], pidx, 3), alpha=_at(res[3], pidx, 1))
+        prev = res
+
+    if program.specular_add:
+        # D3DRENDERSTATE_SPECULARENABLE / GL COLOR_SUM: rgb += secondary.rgb, clamped; alpha
+        # unchanged (Wine adds specular * (1, 1, 1, 0)).
+        out = np.empty((4, n), _F32)
+        out[0:3] = np.clip(prev[0:3] + secondary[0:3], 0.0, 1.0)
+        out[3] = prev[3]
+        prev = quant(out)
+        if rec:
+            probe.record("stage", stage=len(program.stages), origin="specular add",
+                         kind="specular_add", rgb_args=[_at(secondary[0:3], pidx, 3)],
+                         alpha_args=[], rgb=_at(prev[0:3], pidx, 3), alpha=_at(prev[3], pidx, 1))
+    if prev is primary:
+        prev = primary.copy()
+    return prev
