@@ -1,0 +1,726 @@
+"""The ``gl`` backend: replays the devices' draw commands on the system's OpenGL, headless.
+
+Every :class:`~tracevm.pipeline.drawcall.DrawCall` is turned into fixed-function GL state
+and a client-array draw into an RGBA8 framebuffer object with a 24-bit depth buffer
+(the surfaceless EGL configs are 10:10:10:2, so the window-system buffer is never used).
+
+* GL draws set each unit's texture environment from ``raw_state["units"][i]["texenv"]``
+  -- the trace's own glTexEnv state -- so the driver's texenv logic is what runs.
+* D3D draws lower the canonical combiner program to GL combine state
+  (:mod:`.gl_lower`, Wine ``state.c`` style), move D3D's integer pixel centres onto GL's
+  half-integer ones, remap clip z from [0, w] to [-w, w], and feed XYZRHW vertices as clip
+  coordinates ``(x', y', z', 1) * w`` so perspective-correct interpolation survives.
+* Frames are read back with glReadPixels and flipped to top-row-first.
+"""
+from __future__ import annotations
+
+import atexit
+import importlib.util
+import sys
+import weakref
+from typing import Optional
+
+import numpy as np
+
+from ..errors import error
+from ..pipeline.drawcall import DrawCall
+from .base import Backend
+from .gl_context import GLContext, GLUnavailable, choose_platform
+from .gl_lower import GL as ENUM, GLLowerError, UnitEnv, lower_program
+
+MAX_UNITS = 8
+
+# Backends still open at exit are closed while PyOpenGL can still run (not from __del__
+# during interpreter shutdown).
+_LIVE: "weakref.WeakSet" = weakref.WeakSet()
+
+
+@atexit.register
+def _close_all() -> None:  # pragma: no cover - exit path
+    for b in list(_LIVE):
+        try:
+            b.close()
+        except Exception:
+            pass
+
+
+def gl_available(platform: str = "auto") -> tuple[bool, str]:
+    """``(ok, reason)``: whether a headless GL context can be made here. Never raises."""
+    try:
+        if importlib.util.find_spec("OpenGL") is None:
+            return False, "PyOpenGL is not installed (pip install tracevm[gl])"
+        name, why = choose_platform(platform)
+        if name is None:
+            return False, why
+        return True, f"{name}: {why}"
+    except Exception as exc:  # pragma: no cover - defensive: this must never raise
+        return False, f"GL probe failed: {exc}"
+
+
+class GLBackendError(RuntimeError):
+    """A draw the gl backend cannot replay (missing extension, GL error)."""
+
+
+_PRIMS = {
+    "points": "GL_POINTS", "lines": "GL_LINES", "line_strip": "GL_LINE_STRIP",
+    "line_loop": "GL_LINE_LOOP", "triangles": "GL_TRIANGLES",
+    "triangle_strip": "GL_TRIANGLE_STRIP", "triangle_fan": "GL_TRIANGLE_FAN",
+    "quads": "GL_QUADS", "quad_strip": "GL_QUAD_STRIP", "polygon": "GL_POLYGON",
+}
+_FUNCS = {
+    "never": "GL_NEVER", "less": "GL_LESS", "equal": "GL_EQUAL", "lequal": "GL_LEQUAL",
+    "greater": "GL_GREATER", "notequal": "GL_NOTEQUAL", "gequal": "GL_GEQUAL", "always": "GL_ALWAYS",
+}
+_BLEND = {
+    "zero": "GL_ZERO", "one": "GL_ONE", "src_color": "GL_SRC_COLOR",
+    "one_minus_src_color": "GL_ONE_MINUS_SRC_COLOR", "src_alpha": "GL_SRC_ALPHA",
+    "one_minus_src_alpha": "GL_ONE_MINUS_SRC_ALPHA", "dst_alpha": "GL_DST_ALPHA",
+    "one_minus_dst_alpha": "GL_ONE_MINUS_DST_ALPHA", "dst_color": "GL_DST_COLOR",
+    "one_minus_dst_color": "GL_ONE_MINUS_DST_COLOR", "src_alpha_saturate": "GL_SRC_ALPHA_SATURATE",
+    "constant_color": "GL_CONSTANT_COLOR", "one_minus_constant_color": "GL_ONE_MINUS_CONSTANT_COLOR",
+    "constant_alpha": "GL_CONSTANT_ALPHA", "one_minus_constant_alpha": "GL_ONE_MINUS_CONSTANT_ALPHA",
+}
+_WRAP = {
+    "wrap": "GL_REPEAT", "mirror": "GL_MIRRORED_REPEAT", "clamp": "GL_CLAMP",
+    "clamp_to_edge": "GL_CLAMP_TO_EDGE", "border": "GL_CLAMP_TO_BORDER",
+}
+# base_format -> (sized internal format, client format, channels taken from the planar level)
+_TEXFMT = {
+    "alpha": ("GL_ALPHA8", "GL_ALPHA", (3,)),
+    "luminance": ("GL_LUMINANCE8", "GL_LUMINANCE", (0,)),
+    "luminance_alpha": ("GL_LUMINANCE8_ALPHA8", "GL_LUMINANCE_ALPHA", (0, 3)),
+    "intensity": ("GL_INTENSITY8", "GL_LUMINANCE", (0,)),
+    "rgb": ("GL_RGB8", "GL_RGB", (0, 1, 2)),
+    "rgba": ("GL_RGBA8", "GL_RGBA", (0, 1, 2, 3)),
+}
+_COLOR_MATERIAL = {
+    "AMBIENT": "GL_AMBIENT", "DIFFUSE": "GL_DIFFUSE", "SPECULAR": "GL_SPECULAR",
+    "EMISSION": "GL_EMISSION", "AMBIENT_AND_DIFFUSE": "GL_AMBIENT_AND_DIFFUSE",
+}
+# texenv pnames that only exist with an extension; set only when that mode is active
+_NV_PNAMES = {ENUM[n] for n in ("GL_SOURCE3_RGB_NV", "GL_SOURCE3_ALPHA_NV",
+                                "GL_OPERAND3_RGB_NV", "GL_OPERAND3_ALPHA_NV")}
+_FLOAT_PNAMES = {ENUM["GL_RGB_SCALE"], ENUM["GL_ALPHA_SCALE"]}
+
+
+def _to_bytes(plane: np.ndarray) -> np.ndarray:
+    """Float texel/colour values in [0, 1] -> uint8 by round-to-nearest (c/255 data
+    round-trips exactly)."""
+    return np.rint(np.clip(plane, 0.0, 1.0) * 255.0).astype(np.uint8)
+
+
+class _TexEntry:
+    __slots__ = ("texture", "levels", "name", "target", "base", "max")
+
+    def __init__(self, texture, name, target):
+        self.texture = texture          # held so id(texture) stays unique while cached
+        self.levels = list(texture.levels)
+        self.name = name
+        self.target = target
+        self.base = None
+        self.max = None
+
+
+class GLBackend(Backend):
+    """Renders DrawCalls with the system's OpenGL (EGL surfaceless or OSMesa).
+
+    ``platform``: "auto" (EGL first, then OSMesa), "egl" or "osmesa". ``driver`` sets
+    ``GALLIUM_DRIVER`` (e.g. "softpipe", "llvmpipe") before the context is created.
+    ``renderer`` is GL_RENDERER."""
+
+    name = "gl"
+
+    def __init__(self, platform: str = "auto", driver: Optional[str] = None):
+        try:
+            self._ctx = GLContext(platform, driver)
+        except GLUnavailable as exc:
+            raise GLBackendError(f"no OpenGL context: {exc}") from exc
+        self.GL = self._ctx.GL
+        self.platform = self._ctx.platform
+        self.renderer = self._ctx.renderer
+        self.version = self._ctx.version
+        self.extensions = self._ctx.extensions
+        self.units = min(MAX_UNITS, self._ctx.max_texture_units)
+        self.width = self.height = 0
+        self._fbo = self._color_rb = self._depth_rb = None
+        self._textures: dict = {}
+        self._env_cache = [dict() for _ in range(self.units)]
+        self._keep = []
+        GL = self.GL
+        self._samplers = [int(s) for s in np.atleast_1d(GL.glGenSamplers(self.units))]
+        GL.glPixelStorei(GL.GL_UNPACK_ALIGNMENT, 1)
+        GL.glPixelStorei(GL.GL_PACK_ALIGNMENT, 1)
+        # GL enables dithering by default (GL 1.5 §4.1.9); D3D's DITHERENABLE is FALSE and the
+        # reference pipeline rounds to nearest, so dithering is off.
+        GL.glDisable(GL.GL_DITHER)
+        GL.glHint(GL.GL_PERSPECTIVE_CORRECTION_HINT, GL.GL_NICEST)
+        self._dummy = self._make_dummy()
+        self._has_provoking = bool(GL.glProvokingVertex)
+        self._check("context setup")
+        _LIVE.add(self)
+
+    # ------------------------------------------------------------ helpers
+    def _e(self, name: str) -> int:
+        v = ENUM.get(name)
+        if v is None:
+            v = getattr(self.GL, name)
+        return int(v)
+
+    def _check(self, what: str, call: Optional[DrawCall] = None) -> None:
+        GL = self.GL
+        errs = []
+        for _ in range(8):
+            e = GL.glGetError()
+            if e == GL.GL_NO_ERROR:
+                break
+            errs.append(f"0x{int(e):04X}")
+        if errs:
+            self._fail(f"OpenGL error {', '.join(errs)} during {what}", call)
+
+    def _fail(self, message: str, call: Optional[DrawCall] = None):
+        span = getattr(call, "span", None)
+        if call is not None and span is not None:
+            raise error(f"gl backend: {message}", span)
+        raise GLBackendError(message)
+
+    def _make_dummy(self) -> int:
+        GL = self.GL
+        tex = int(GL.glGenTextures(1))
+        GL.glBindTexture(GL.GL_TEXTURE_2D, tex)
+        GL.glTexImage2D(GL.GL_TEXTURE_2D, 0, GL.GL_RGBA8, 1, 1, 0, GL.GL_RGBA, GL.GL_UNSIGNED_BYTE,
+                        np.full(4, 255, np.uint8))
+        GL.glTexParameteri(GL.GL_TEXTURE_2D, GL.GL_TEXTURE_MAX_LEVEL, 0)
+        GL.glBindTexture(GL.GL_TEXTURE_2D, 0)
+        return tex
+
+    # ------------------------------------------------------------ Backend interface
+    def resize(self, width: int, height: int) -> None:
+        self._ctx.make_current()
+        GL = self.GL
+        width, height = int(width), int(height)
+        if self._fbo is not None:
+            GL.glDeleteFramebuffers(1, [self._fbo])
+            GL.glDeleteRenderbuffers(2, [self._color_rb, self._depth_rb])
+        self._fbo = int(GL.glGenFramebuffers(1))
+        self._color_rb, self._depth_rb = (int(r) for r in GL.glGenRenderbuffers(2))
+        GL.glBindFramebuffer(GL.GL_FRAMEBUFFER, self._fbo)
+        GL.glBindRenderbuffer(GL.GL_RENDERBUFFER, self._color_rb)
+        GL.glRenderbufferStorage(GL.GL_RENDERBUFFER, GL.GL_RGBA8, width, height)
+        GL.glFramebufferRenderbuffer(GL.GL_FRAMEBUFFER, GL.GL_COLOR_ATTACHMENT0, GL.GL_RENDERBUFFER, self._color_rb)
+        GL.glBindRenderbuffer(GL.GL_RENDERBUFFER, self._depth_rb)
+        GL.glRenderbufferStorage(GL.GL_RENDERBUFFER, GL.GL_DEPTH_COMPONENT24, width, height)
+        GL.glFramebufferRenderbuffer(GL.GL_FRAMEBUFFER, GL.GL_DEPTH_ATTACHMENT, GL.GL_RENDERBUFFER, self._depth_rb)
+        status = GL.glCheckFramebufferStatus(GL.GL_FRAMEBUFFER)
+        if status != GL.GL_FRAMEBUFFER_COMPLETE:
+            self._fail(f"framebuffer incomplete (0x{int(status):04X}) at {width}x{height}")
+        GL.glDrawBuffer(GL.GL_COLOR_ATTACHMENT0)
+        GL.glReadBuffer(GL.GL_COLOR_ATTACHMENT0)
+        self.width, self.height = width, height
+        self.clear((0.0, 0.0, 0.0, 0.0), 1.0)
+        self._check("resize")
+
+    def _ensure_target(self):
+        self._ctx.make_current()
+        if self._fbo is None:
+            self.resize(256, 256)   # contract §1 default size
+
+    def clear(self, color, depth, rect=None) -> None:
+        self._ensure_target()
+        GL = self.GL
+        bits = 0
+        if color is not None:
+            GL.glColorMask(True, True, True, True)
+            GL.glClearColor(*[float(c) for c in color])
+            bits |= GL.GL_COLOR_BUFFER_BIT
+        if depth is not None:
+            GL.glDepthMask(True)
+            GL.glClearDepth(float(depth))
+            bits |= GL.GL_DEPTH_BUFFER_BIT
+        if not bits:
+            return
+        if rect is not None:
+            x0, y0, x1, y1 = (int(v) for v in rect)
+            x0, y0 = max(x0, 0), max(y0, 0)
+            x1, y1 = min(x1, self.width), min(y1, self.height)
+            if x1 <= x0 or y1 <= y0:
+                return
+            GL.glEnable(GL.GL_SCISSOR_TEST)
+            # rect is top-left origin; GL's window origin is bottom-left.
+            GL.glScissor(x0, self.height - y1, x1 - x0, y1 - y0)
+        GL.glClear(bits)
+        GL.glDisable(GL.GL_SCISSOR_TEST)
+        self._check("clear")
+
+    def read(self) -> np.ndarray:
+        self._ensure_target()
+        GL = self.GL
+        GL.glFinish()
+        data = GL.glReadPixels(0, 0, self.width, self.height, GL.GL_RGBA, GL.GL_UNSIGNED_BYTE)
+        img = np.frombuffer(data, np.uint8).reshape(self.height, self.width, 4)
+        self._check("read")
+        return img[::-1].copy()   # GL rows are bottom first; frames are top row first
+
+    def close(self) -> None:
+        if getattr(self, "_ctx", None) is None or self._ctx._closed:
+            return
+        try:
+            self._ctx.make_current()
+            GL = self.GL
+            names = [e.name for e in self._textures.values()] + [self._dummy]
+            GL.glDeleteTextures(len(names), names)
+            GL.glDeleteSamplers(len(self._samplers), self._samplers)
+            if self._fbo is not None:
+                GL.glBindFramebuffer(GL.GL_FRAMEBUFFER, 0)
+                GL.glDeleteFramebuffers(1, [self._fbo])
+                GL.glDeleteRenderbuffers(2, [self._color_rb, self._depth_rb])
+        finally:
+            self._textures.clear()
+            self._ctx.close()
+
+    def __del__(self):  # pragma: no cover - best effort
+        if sys.meta_path is None:   # interpreter shutdown: the atexit hook ran already
+            return
+        try:
+            self.close()
+        except Exception:
+            pass
+
+    # ------------------------------------------------------------ draw
+    def draw(self, call: DrawCall) -> None:
+        self._ensure_target()
+        if call.vertices.count == 0:
+            return
+        GL = self.GL
+        self._keep = []
+        try:
+            envs = self._units(call)
+        except GLLowerError as exc:
+            self._fail(str(exc), call)
+        self._transform(call)
+        self._raster(call)
+        self._lighting(call)
+        self._arrays(call)
+        self._check("draw state", call)
+        mode = self._e(_PRIMS[call.primitive])
+        if call.indices is None:
+            GL.glDrawArrays(mode, 0, call.vertices.count)
+        else:
+            idx = np.ascontiguousarray(call.indices, dtype=np.uint32)
+            self._keep.append(idx)
+            GL.glDrawElements(mode, int(idx.size), GL.GL_UNSIGNED_INT, idx)
+        self._check(f"{call.primitive} draw", call)
+        self._keep = []
+
+    # -- transforms
+    def _transform(self, call: DrawCall) -> None:
+        GL = self.GL
+        vs = call.vertex_state
+        if call.api == "d3d":
+            if call.vertices.pretransformed:
+                # XYZRHW positions are already screen positions: the whole render target,
+                # identity matrices, positions given as clip coordinates (_arrays).
+                GL.glViewport(0, 0, self.width, self.height)
+                GL.glDepthRange(0.0, 1.0)
+                proj = np.eye(4)
+                mv = np.eye(4)
+            else:
+                x, y, w, h, zmin, zmax = vs.viewport
+                # D3D viewports are top-left origin (semantics: drawcall.VertexState).
+                GL.glViewport(int(x), int(self.height - y - h), int(w), int(h))
+                GL.glDepthRange(float(zmin), float(zmax))
+                # D3D clip z is [0, w]; GL's is [-w, w]: z' = 2z - w.
+                zfix = np.eye(4)
+                zfix[2] = (0.0, 0.0, 2.0, -1.0)
+                # D3D pixel centres are integers, GL's half-integers: the same pixel coverage
+                # needs window x + 0.5 and (window y up, screen y down) window y - 0.5.
+                # In NDC that is +1/W, -1/H (2 * 0.5 / size).
+                pix = np.eye(4)
+                pix[0, 3] = 1.0 / float(w)
+                pix[1, 3] = -1.0 / float(h)
+                proj = pix @ zfix @ np.asarray(vs.projection, np.float64)
+                mv = np.asarray(vs.modelview, np.float64)
+        else:
+            x, y, w, h, zmin, zmax = vs.viewport
+            GL.glViewport(int(x), int(y), int(w), int(h))
+            GL.glDepthRange(float(zmin), float(zmax))
+            proj = np.asarray(vs.projection, np.float64)
+            mv = np.asarray(vs.modelview, np.float64)
+        GL.glMatrixMode(GL.GL_PROJECTION)
+        # Column-vector matrices; glLoadMatrixd reads column-major, i.e. m.T row by row.
+        GL.glLoadMatrixd(np.ascontiguousarray(proj.T).ravel())
+        self._modelview = mv
+        GL.glMatrixMode(GL.GL_MODELVIEW)
+        GL.glLoadMatrixd(np.ascontiguousarray(mv.T).ravel())
+        # texture matrices: GL draws use the driver's; D3D draws are transformed on the CPU
+        for k in range(self.units):
+            GL.glActiveTexture(GL.GL_TEXTURE0 + k)
+            GL.glMatrixMode(GL.GL_TEXTURE)
+            m = vs.texture_matrices[k] if call.api == "gl" and k < len(vs.texture_matrices) else None
+            if m is None:
+                GL.glLoadIdentity()
+            else:
+                GL.glLoadMatrixd(np.ascontiguousarray(np.asarray(m, np.float64).T).ravel())
+        GL.glMatrixMode(GL.GL_MODELVIEW)
+        GL.glActiveTexture(GL.GL_TEXTURE0)
+
+    # -- rasterizer and output merger
+    def _raster(self, call: DrawCall) -> None:
+        GL = self.GL
+        r = call.raster
+        if r.cull == "none":
+            GL.glDisable(GL.GL_CULL_FACE)
+        else:
+            # RasterState.cull names the *screen* winding (y down). GL's window y is up, which
+            # mirrors the winding: screen-CCW is window-CW, the GL back face with the default
+            # glFrontFace(GL_CCW) (kept, as two-sided lighting reads it).
+            GL.glEnable(GL.GL_CULL_FACE)
+            GL.glFrontFace(GL.GL_CCW)
+            GL.glCullFace(GL.GL_BACK if r.cull == "ccw" else GL.GL_FRONT)
+        GL.glShadeModel(GL.GL_FLAT if r.shade == "flat" else GL.GL_SMOOTH)
+        if self._has_provoking:
+            # D3D flat shading takes the first vertex, GL the last (GL 3.2 §2.19 provoking vertex).
+            GL.glProvokingVertex(GL.GL_FIRST_VERTEX_CONVENTION if r.flat_vertex == "first"
+                                 else GL.GL_LAST_VERTEX_CONVENTION)
+        elif r.shade == "flat" and r.flat_vertex == "first":
+            self._fail("flat shading with the first vertex needs glProvokingVertex (GL 3.2)", call)
+        fill = {"solid": GL.GL_FILL, "wireframe": GL.GL_LINE, "point": GL.GL_POINT}[r.fill]
+        GL.glPolygonMode(GL.GL_FRONT_AND_BACK, fill)
+        if r.depth_test:
+            GL.glEnable(GL.GL_DEPTH_TEST)
+            GL.glDepthFunc(self._e(_FUNCS[r.depth_func]))
+        else:
+            GL.glDisable(GL.GL_DEPTH_TEST)
+        GL.glDepthMask(bool(r.depth_write))
+        if r.alpha_test:
+            GL.glEnable(GL.GL_ALPHA_TEST)
+            GL.glAlphaFunc(self._e(_FUNCS[r.alpha_func]), float(r.alpha_ref))
+        else:
+            GL.glDisable(GL.GL_ALPHA_TEST)
+        if r.blend:
+            GL.glEnable(GL.GL_BLEND)
+            GL.glBlendEquation(GL.GL_FUNC_ADD)
+            GL.glBlendFunc(self._e(_BLEND[r.src_blend]), self._e(_BLEND[r.dst_blend]))
+            GL.glBlendColor(*[float(c) for c in r.blend_color])
+        else:
+            GL.glDisable(GL.GL_BLEND)
+        GL.glColorMask(*[bool(m) for m in r.color_mask])
+        GL.glLineWidth(float(r.line_width))
+        GL.glPointSize(float(r.point_size))
+        GL.glDisable(GL.GL_SCISSOR_TEST)
+        GL.glDisable(GL.GL_FOG)
+        color_sum = call.program.specular_add if call.api == "d3d" else bool(
+            call.raw_state.get("color_sum", call.program.specular_add))
+        if color_sum:
+            GL.glEnable(GL.GL_COLOR_SUM)
+        else:
+            GL.glDisable(GL.GL_COLOR_SUM)
+
+    # -- lighting
+    def _lighting(self, call: DrawCall) -> None:
+        GL = self.GL
+        lt = call.vertex_state.lighting
+        if call.api == "d3d" or lt is None or not lt.enabled:
+            # D3D lighting is computed on the CPU with the reference vertex stage (_arrays).
+            GL.glDisable(GL.GL_LIGHTING)
+            GL.glDisable(GL.GL_COLOR_MATERIAL)
+            GL.glDisable(GL.GL_NORMALIZE)
+            return
+        GL.glEnable(GL.GL_LIGHTING)
+        nlights = int(GL.glGetIntegerv(GL.GL_MAX_LIGHTS))
+        if len(lt.lights) > nlights:
+            self._fail(f"{len(lt.lights)} lights, the driver has {nlights}", call)
+        # GLLight positions are eye-space already: specify them under an identity modelview
+        # (GL 1.5 §2.14.1 transforms POSITION/SPOT_DIRECTION by the current modelview).
+        GL.glMatrixMode(GL.GL_MODELVIEW)
+        GL.glLoadIdentity()
+        for i in range(nlights):
+            li = GL.GL_LIGHT0 + i
+            if i >= len(lt.lights):
+                GL.glDisable(li)
+                continue
+            L = lt.lights[i]
+            GL.glEnable(li)
+            GL.glLightfv(li, GL.GL_AMBIENT, [float(v) for v in L.ambient])
+            GL.glLightfv(li, GL.GL_DIFFUSE, [float(v) for v in L.diffuse])
+            GL.glLightfv(li, GL.GL_SPECULAR, [float(v) for v in L.specular])
+            GL.glLightfv(li, GL.GL_POSITION, [float(v) for v in L.position])
+            GL.glLightfv(li, GL.GL_SPOT_DIRECTION, [float(v) for v in L.spot_direction])
+            GL.glLightf(li, GL.GL_SPOT_EXPONENT, float(L.spot_exponent))
+            GL.glLightf(li, GL.GL_SPOT_CUTOFF, float(L.spot_cutoff))
+            c, l, q = (float(v) for v in L.attenuation)
+            GL.glLightf(li, GL.GL_CONSTANT_ATTENUATION, c)
+            GL.glLightf(li, GL.GL_LINEAR_ATTENUATION, l)
+            GL.glLightf(li, GL.GL_QUADRATIC_ATTENUATION, q)
+        GL.glLoadMatrixd(np.ascontiguousarray(self._modelview.T).ravel())
+        GL.glLightModelfv(GL.GL_LIGHT_MODEL_AMBIENT, [float(v) for v in lt.ambient])
+        GL.glLightModeli(GL.GL_LIGHT_MODEL_LOCAL_VIEWER, int(bool(lt.local_viewer)))
+        GL.glLightModeli(GL.GL_LIGHT_MODEL_TWO_SIDE, int(bool(lt.two_side)))
+        GL.glLightModeli(GL.GL_LIGHT_MODEL_COLOR_CONTROL,
+                         GL.GL_SEPARATE_SPECULAR_COLOR if lt.separate_specular else GL.GL_SINGLE_COLOR)
+        GL.glDisable(GL.GL_COLOR_MATERIAL)
+        faces = [(GL.GL_FRONT, lt.material), (GL.GL_BACK, lt.back_material or lt.material)]
+        for face, m in faces:
+            if m is None:
+                continue
+            GL.glMaterialfv(face, GL.GL_AMBIENT, [float(v) for v in m.ambient])
+            GL.glMaterialfv(face, GL.GL_DIFFUSE, [float(v) for v in m.diffuse])
+            GL.glMaterialfv(face, GL.GL_SPECULAR, [float(v) for v in m.specular])
+            GL.glMaterialfv(face, GL.GL_EMISSION, [float(v) for v in m.emission])
+            GL.glMaterialf(face, GL.GL_SHININESS, float(m.shininess))
+        if lt.color_material:
+            mode = str(lt.color_material).upper()
+            mode = mode[3:] if mode.startswith("GL_") else mode
+            GL.glColorMaterial(GL.GL_FRONT_AND_BACK, self._e(_COLOR_MATERIAL[mode]))
+            GL.glEnable(GL.GL_COLOR_MATERIAL)
+        if lt.normalize:
+            GL.glEnable(GL.GL_NORMALIZE)
+        else:
+            GL.glDisable(GL.GL_NORMALIZE)
+
+    # -- vertex arrays
+    def _arrays(self, call: DrawCall) -> None:
+        GL = self.GL
+        v = call.vertices
+        n = v.count
+        pos = np.asarray(v.position, np.float64)
+        if pos.shape[1] < 4:
+            pos = np.concatenate([pos, np.ones((n, 4 - pos.shape[1]))], axis=1)
+        if call.api == "d3d" and v.pretransformed:
+            # (x, y, z, rhw) screen positions -> clip (x', y', z', 1) * w, with w = 1/rhw, so
+            # GL's perspective-correct interpolation uses the same 1/w weights D3D does.
+            # Pixel centres: D3D's integer x maps to GL's x + 0.5; y flips (top-left origin).
+            rhw = pos[:, 3]
+            w = np.where(rhw != 0.0, 1.0 / np.where(rhw != 0.0, rhw, 1.0), 1.0)
+            xn = 2.0 * (pos[:, 0] + 0.5) / self.width - 1.0
+            yn = 1.0 - 2.0 * (pos[:, 1] + 0.5) / self.height
+            zn = 2.0 * pos[:, 2] - 1.0
+            pos = np.stack([xn * w, yn * w, zn * w, w], axis=1)
+        pos = np.ascontiguousarray(pos, np.float32)
+        color = np.ascontiguousarray(v.color, np.float32)
+        spec = np.ascontiguousarray(np.asarray(v.specular, np.float32)[:, :3])
+        if call.api == "d3d":
+            lt = call.vertex_state.lighting
+            if lt is not None and lt.enabled and not v.pretransformed:
+                color, spec = self._d3d_lit_colors(call)
+        self._keep += [pos, color, spec]
+        GL.glEnableClientState(GL.GL_VERTEX_ARRAY)
+        GL.glVertexPointer(4, GL.GL_FLOAT, 0, pos)
+        GL.glEnableClientState(GL.GL_COLOR_ARRAY)
+        GL.glColorPointer(4, GL.GL_FLOAT, 0, color)
+        # Secondary colour arrays must have 3 components (GL 1.4 §2.8).
+        GL.glEnableClientState(GL.GL_SECONDARY_COLOR_ARRAY)
+        GL.glSecondaryColorPointer(3, GL.GL_FLOAT, 0, spec)
+        if v.normal is not None:
+            nrm = np.ascontiguousarray(v.normal, np.float32)
+            self._keep.append(nrm)
+            GL.glEnableClientState(GL.GL_NORMAL_ARRAY)
+            GL.glNormalPointer(GL.GL_FLOAT, 0, nrm)
+        else:
+            GL.glDisableClientState(GL.GL_NORMAL_ARRAY)
+            GL.glNormal3f(0.0, 0.0, 1.0)
+        vs = call.vertex_state
+        for k in range(self.units):
+            GL.glClientActiveTexture(GL.GL_TEXTURE0 + k)
+            unit = call.units[k] if k < len(call.units) else None
+            if unit is None:
+                GL.glDisableClientState(GL.GL_TEXTURE_COORD_ARRAY)
+                continue
+            cs = int(unit.coord_set)
+            tc = np.asarray(v.texcoords[cs] if cs < len(v.texcoords) else np.zeros((n, 4)), np.float64)
+            if tc.shape[1] < 4:
+                pad = np.zeros((n, 4 - tc.shape[1]))
+                if tc.shape[1] < 4:
+                    pad[:, -1] = 1.0
+                tc = np.concatenate([tc, pad], axis=1)
+            if call.api == "d3d":
+                # D3D texture transforms on the CPU; GL then always divides by q, so q = 1
+                # unless D3DTTFF_PROJECTED (VertexState.texture_projected).
+                m = vs.texture_matrices[k] if k < len(vs.texture_matrices) else None
+                if m is not None:
+                    tc = tc @ np.asarray(m, np.float64).T
+                if not (k < len(vs.texture_projected) and vs.texture_projected[k]):
+                    tc = tc.copy()
+                    tc[:, 3] = 1.0
+            tc = np.ascontiguousarray(tc, np.float32)
+            self._keep.append(tc)
+            GL.glEnableClientState(GL.GL_TEXTURE_COORD_ARRAY)
+            GL.glTexCoordPointer(4, GL.GL_FLOAT, 0, tc)
+        GL.glClientActiveTexture(GL.GL_TEXTURE0)
+
+    def _d3d_lit_colors(self, call: DrawCall):
+        """D3D lighting is not GL's model (no D3D light range, different spot falloff, DX6's
+        specular rules): the reference vertex stage computes the lit colours."""
+        try:
+            from ..pipeline import vertex as vx
+        except ImportError:
+            self._fail("D3D lighting needs tracevm.pipeline.vertex, which is not available", call)
+        fn = getattr(vx, "light_vertices", None) or getattr(vx, "d3d_light", None) \
+            or getattr(vx, "light_d3d", None)
+        if fn is None:
+            self._fail("D3D lighting: tracevm.pipeline.vertex exposes no lighting function", call)
+        diffuse, specular = fn(call)
+        diffuse = np.asarray(diffuse, np.float32)
+        specular = np.asarray(specular, np.float32)
+        if diffuse.shape[0] == 4 and diffuse.shape[-1] != 4:  # (4, n) planes
+            diffuse, specular = diffuse.T, specular.T
+        return (np.ascontiguousarray(diffuse), np.ascontiguousarray(specular[:, :3]))
+
+    # -- textures and texture environments
+    def _units(self, call: DrawCall) -> None:
+        GL = self.GL
+        plan = {}   # GL unit -> (texture or None, target, TextureUnit, env params or raw texenv dict)
+        if call.api == "d3d" or not call.raw_state.get("units"):
+            def has_tex(u):
+                return u < len(call.units) and call.units[u] is not None and call.units[u].texture is not None
+            label = "D3D stage" if call.api == "d3d" else "GL unit"
+            envs = lower_program(call.program, self.extensions, self.units, has_tex, label)
+            for env in envs:
+                tu = call.units[env.texture_unit] if env.texture_unit is not None else None
+                tex = tu.texture if tu is not None else None
+                plan[env.unit] = (tex, tex.target if tex is not None else "2d", tu, env.params, env.origin)
+        else:
+            raws = call.raw_state["units"]
+            for k in range(min(len(raws), self.units)):
+                raw = raws[k] or {}
+                tu = call.units[k] if k < len(call.units) else None
+                tex = tu.texture if tu is not None else None
+                target = raw.get("target")
+                if target is None or tex is None:
+                    continue   # GL 1.5 §3.8.15: a disabled unit passes its colour through
+                plan[k] = (tex, target, tu, raw.get("texenv", {}), f"GL unit {k}")
+        for k in range(self.units):
+            GL.glActiveTexture(GL.GL_TEXTURE0 + k)
+            item = plan.get(k)
+            if item is None:
+                GL.glDisable(GL.GL_TEXTURE_2D)
+                GL.glDisable(GL.GL_TEXTURE_3D)
+                continue
+            tex, target, tu, env, origin = item
+            gl_target = GL.GL_TEXTURE_3D if target == "3d" else GL.GL_TEXTURE_2D
+            GL.glDisable(GL.GL_TEXTURE_3D if target != "3d" else GL.GL_TEXTURE_2D)
+            GL.glEnable(gl_target)
+            if tex is None:
+                GL.glBindTexture(GL.GL_TEXTURE_2D, self._dummy)
+                GL.glBindSampler(k, 0)
+            else:
+                self._bind_texture(k, tex, tu, gl_target, call, origin)
+            if isinstance(env, dict):
+                self._set_raw_env(k, env, call)
+            else:
+                self._set_env(k, env)
+        GL.glActiveTexture(GL.GL_TEXTURE0)
+        self._check("texture setup", call)
+
+    def _set_env(self, k: int, params) -> None:
+        GL = self.GL
+        cache = self._env_cache[k]
+        for pname, value in params:
+            if cache.get(pname) == value:
+                continue
+            if isinstance(value, tuple):
+                GL.glTexEnvfv(GL.GL_TEXTURE_ENV, pname, [float(x) for x in value])
+            elif pname in _FLOAT_PNAMES or isinstance(value, float):
+                GL.glTexEnvf(GL.GL_TEXTURE_ENV, pname, float(value))
+            else:
+                GL.glTexEnvi(GL.GL_TEXTURE_ENV, pname, int(value))
+            cache[pname] = value
+
+    def _set_raw_env(self, k: int, texenv: dict, call: DrawCall) -> None:
+        """The trace's own texenv state for unit k, pname name -> value."""
+        GL = self.GL
+        params = []
+        mode = texenv.get("GL_TEXTURE_ENV_MODE")
+        for name, value in texenv.items():
+            if name == "GL_TEXTURE_LOD_BIAS":
+                continue   # sampler state (TextureUnit.lod_bias), see _bind_texture
+            try:
+                pname = self._e(name)
+            except AttributeError:
+                self._fail(f"GL unit {k}: unknown texture-environment parameter {name}", call)
+            if pname in _NV_PNAMES and mode != ENUM["GL_COMBINE4_NV"]:
+                continue   # inert outside COMBINE4_NV mode (NV_texture_env_combine4)
+            if pname == ENUM["GL_BUMP_TARGET_ATI"]:
+                if "GL_ATI_envmap_bumpmap" not in self.extensions:
+                    continue   # only read by BUMP_ENVMAP_ATI, rejected below
+            if pname == ENUM["GL_COMBINE_RGB"] and value == ENUM["GL_BUMP_ENVMAP_ATI"] and \
+                    mode == ENUM["GL_COMBINE"] and "GL_ATI_envmap_bumpmap" not in self.extensions:
+                self._fail(f"GL unit {k}: GL_BUMP_ENVMAP_ATI needs GL_ATI_envmap_bumpmap, "
+                           "which this OpenGL driver lacks", call)
+            if isinstance(value, (list, np.ndarray)):
+                value = tuple(float(x) for x in value)
+            params.append((pname, value))
+        # the mode first, so the values read by it are validated against it
+        params.sort(key=lambda pv: pv[0] != ENUM["GL_TEXTURE_ENV_MODE"])
+        self._set_env(k, params)
+        err = GL.glGetError()
+        if err != GL.GL_NO_ERROR:
+            self._env_cache[k].clear()
+            self._fail(f"GL unit {k}: the driver rejected the texture environment (GL error "
+                       f"0x{int(err):04X}; an extension this driver lacks?)", call)
+
+    def _upload(self, tex, gl_target, call, origin) -> _TexEntry:
+        GL = self.GL
+        if tex.base_format not in _TEXFMT:
+            self._fail(f"{origin}: {tex.base_format} textures ({tex.format or tex.name}) need "
+                       "GL_ATI_envmap_bumpmap, which this OpenGL driver lacks", call)
+        internal, fmt, chans = _TEXFMT[tex.base_format]
+        name = int(GL.glGenTextures(1))
+        GL.glBindTexture(gl_target, name)
+        for lvl, level in enumerate(tex.levels):
+            data = np.ascontiguousarray(_to_bytes(np.moveaxis(level[list(chans)], 0, -1)))
+            _, d, h, w = level.shape
+            if gl_target == GL.GL_TEXTURE_3D:
+                GL.glTexImage3D(gl_target, lvl, self._e(internal), w, h, d, 0, self._e(fmt),
+                                GL.GL_UNSIGNED_BYTE, data)
+            else:
+                GL.glTexImage2D(gl_target, lvl, self._e(internal), w, h, 0, self._e(fmt),
+                                GL.GL_UNSIGNED_BYTE, data[0])
+        entry = _TexEntry(tex, name, gl_target)
+        if len(self._textures) >= 512:   # bound the cache: drop the oldest upload
+            old_key = next(iter(self._textures))
+            GL.glDeleteTextures(1, [self._textures.pop(old_key).name])
+        self._textures[id(tex)] = entry
+        return entry
+
+    def _bind_texture(self, k, tex, tu, gl_target, call, origin) -> None:
+        GL = self.GL
+        entry = self._textures.get(id(tex))
+        if entry is not None and (entry.texture is not tex or entry.target != gl_target or
+                                  len(entry.levels) != len(tex.levels) or
+                                  any(a is not b for a, b in zip(entry.levels, tex.levels))):
+            GL.glDeleteTextures(1, [entry.name])
+            del self._textures[id(tex)]
+            entry = None
+        if entry is None:
+            entry = self._upload(tex, gl_target, call, origin)
+        GL.glBindTexture(gl_target, entry.name)
+        # Mip range on the object; clamp to the levels that exist so the texture is complete
+        # (an incomplete texture would silently disable the unit, GL 1.5 §3.8.10).
+        top = len(tex.levels) - 1
+        base = min(max(int(tu.base_level), 0), top)
+        mx = max(min(int(tu.max_level), top), base)
+        if entry.base != base:
+            GL.glTexParameteri(gl_target, GL.GL_TEXTURE_BASE_LEVEL, base)
+            entry.base = base
+        if entry.max != mx:
+            GL.glTexParameteri(gl_target, GL.GL_TEXTURE_MAX_LEVEL, mx)
+            entry.max = mx
+        # Filtering and addressing are per unit (D3D sampler state; GL's per-object state as
+        # resolved by the device), so they go in a sampler object bound to the unit.
+        s = self._samplers[k]
+        GL.glBindSampler(k, s)
+        mag = GL.GL_LINEAR if tu.mag_filter == "linear" else GL.GL_NEAREST
+        lin = tu.min_filter == "linear"
+        if tu.mip_filter == "none":
+            mn = GL.GL_LINEAR if lin else GL.GL_NEAREST
+        elif tu.mip_filter == "nearest":
+            mn = GL.GL_LINEAR_MIPMAP_NEAREST if lin else GL.GL_NEAREST_MIPMAP_NEAREST
+        else:
+            mn = GL.GL_LINEAR_MIPMAP_LINEAR if lin else GL.GL_NEAREST_MIPMAP_LINEAR
+        GL.glSamplerParameteri(s, GL.GL_TEXTURE_MAG_FILTER, mag)
+        GL.glSamplerParameteri(s, GL.GL_TEXTURE_MIN_FILTER, mn)
+        addr = tuple(tu.address) + ("wrap",) * (3 - len(tu.address))
+        for pname, a in zip((GL.GL_TEXTURE_WRAP_S, GL.GL_TEXTURE_WRAP_T, GL.GL_TEXTURE_WRAP_R), addr):
+            GL.glSamplerParameteri(s, pname, self._e(_WRAP[a]))
+        GL.glSamplerParameterfv(s, GL.GL_TEXTURE_BORDER_COLOR, [float(c) for c in tu.border_color])
+        GL.glSamplerParameterf(s, GL.GL_TEXTURE_LOD_BIAS, float(tu.lod_bias))
