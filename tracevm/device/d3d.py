@@ -1,0 +1,610 @@
+"""The Direct3D device: DX6 ``IDirect3DDevice3`` with the DX7 additions (contract §3).
+
+A state machine over the spec's tables (:mod:`tracevm.spec.d3d`): texture stage states
+with their per-stage defaults, render states, textures per stage, transforms, lights,
+material and viewport. At each draw it lowers the stage states to the canonical combiner
+program and sends a :class:`~tracevm.pipeline.drawcall.DrawCall` to the backend. API-level
+mistakes return ``D3DERR_INVALIDCALL`` and warn (contract §6).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..combiner.lower_d3d import lower_d3d
+from ..interp.values import ArrayValue, Ref, bits_float, deref, float_bits, flatten
+from ..pipeline.drawcall import (D3DLight, D3DMaterial, DrawCall, Lighting, RasterState,
+                                 TextureUnit, Vertices, VertexState)
+from ..spec import d3d as spec
+from ..spec import enums
+from ..spec.types import Color, Enum, Flags, FloatBits
+from ..texture.texture import Texture
+from .base import Device, d3dcolor, d3dcolor_array
+
+E = enums.value_of
+
+_CMP = {"D3DCMP_NEVER": "never", "D3DCMP_LESS": "less", "D3DCMP_EQUAL": "equal",
+        "D3DCMP_LESSEQUAL": "lequal", "D3DCMP_GREATER": "greater", "D3DCMP_NOTEQUAL": "notequal",
+        "D3DCMP_GREATEREQUAL": "gequal", "D3DCMP_ALWAYS": "always"}
+_BLEND = {"D3DBLEND_ZERO": "zero", "D3DBLEND_ONE": "one", "D3DBLEND_SRCCOLOR": "src_color",
+          "D3DBLEND_INVSRCCOLOR": "one_minus_src_color", "D3DBLEND_SRCALPHA": "src_alpha",
+          "D3DBLEND_INVSRCALPHA": "one_minus_src_alpha", "D3DBLEND_DESTALPHA": "dst_alpha",
+          "D3DBLEND_INVDESTALPHA": "one_minus_dst_alpha", "D3DBLEND_DESTCOLOR": "dst_color",
+          "D3DBLEND_INVDESTCOLOR": "one_minus_dst_color", "D3DBLEND_SRCALPHASAT": "src_alpha_saturate"}
+_PRIM = {"D3DPT_POINTLIST": "points", "D3DPT_LINELIST": "lines", "D3DPT_LINESTRIP": "line_strip",
+         "D3DPT_TRIANGLELIST": "triangles", "D3DPT_TRIANGLESTRIP": "triangle_strip",
+         "D3DPT_TRIANGLEFAN": "triangle_fan"}
+_ADDRESS = {"D3DTADDRESS_WRAP": "wrap", "D3DTADDRESS_MIRROR": "mirror",
+            # D3D's CLAMP clamps to the edge texels (no border blending): GL's CLAMP_TO_EDGE.
+            "D3DTADDRESS_CLAMP": "clamp_to_edge", "D3DTADDRESS_BORDER": "border"}
+_LIGHT_TYPE = {"D3DLIGHT_POINT": "point", "D3DLIGHT_SPOT": "spot", "D3DLIGHT_DIRECTIONAL": "directional",
+               "D3DLIGHT_PARALLELPOINT": "directional"}
+
+
+def _name(family: str, value) -> str:
+    return enums.name_of(family, value) or str(value)
+
+
+def identity() -> np.ndarray:
+    return np.eye(4)
+
+
+def matrix_from(dev: Device, v, what: str = "matrix") -> np.ndarray:
+    """A 16-number D3DMATRIX (row-major, row-vector convention) as a 4x4 array."""
+    vals = dev.floats(v, 16, what)
+    return np.array(vals[:16], dtype=np.float64).reshape(4, 4)
+
+
+class D3DDevice(Device):
+    api = "d3d"
+
+    def __init__(self, backend, **kw):
+        self.stage_states = [
+            {sd.name: sd.default_for(i) for sd in spec.TEXTURE_STAGE_STATES.values()} for i in range(8)]
+        self.render_states = {sd.value: sd.default for sd in spec.RENDER_STATES.values()}
+        self.textures: list = [None] * 8
+        self.transforms = {}
+        self.lights: dict[int, D3DLight] = {}
+        self.light_on: set[int] = set()
+        self.material = D3DMaterial()
+        self.viewport = None
+        self.in_scene = False
+        self._warned: set[str] = set()
+        super().__init__(backend, **kw)
+        self.on_resize()
+
+    def on_resize(self) -> None:
+        self.viewport = (0, 0, self.width, self.height, 0.0, 1.0)
+
+    # ------------------------------------------------------------ helpers
+
+    def _ok(self) -> int:
+        return E("D3D_OK")
+
+    def _invalid(self, message: str) -> int:
+        self.warn(message + "; the call returns D3DERR_INVALIDCALL and has no effect")
+        return E("D3DERR_INVALIDCALL")
+
+    def _rs(self, name: str):
+        return self.render_states.get(E(name))
+
+    def _check_value(self, sd, value, what: str):
+        """Validate ``value`` against state row ``sd``; return the stored value or raise
+        _Invalid with a message."""
+        t = sd.type
+        if isinstance(t, FloatBits):
+            v = deref(value)
+            if isinstance(v, float):
+                return v
+            if isinstance(v, int):
+                return bits_float(v)
+            return None
+        v = deref(value)
+        if isinstance(v, float) and v.is_integer():
+            v = int(v)
+        if not isinstance(v, int):
+            return None
+        if isinstance(t, Flags) and "D3DTA" in t.families:
+            sel = v & E("D3DTA_SELECTMASK")
+            mods = v & ~E("D3DTA_SELECTMASK")
+            if sel not in sd.legal or mods & ~(E("D3DTA_COMPLEMENT") | E("D3DTA_ALPHAREPLICATE")):
+                return None
+            return v
+        if sd.legal is not None and isinstance(t, Enum) and v not in sd.legal:
+            return None
+        if sd.name == "D3DTSS_TEXCOORDINDEX" and (v & 0xFFFF) > 7:
+            return None
+        return v & 0xFFFFFFFF if isinstance(t, (Flags, Color)) else v
+
+    # ------------------------------------------------------------ stage and render states
+
+    def SetTextureStageState(self, stage, state, value):
+        stage = self.int_(stage, "stage")
+        state = self.int_(state, "state")
+        if not 0 <= stage <= 7:
+            return self._invalid(f"texture stage {stage} is out of range (DX6/7 devices have stages 0-7)")
+        sd = spec.TEXTURE_STAGE_STATES.get(state)
+        if sd is None:
+            return self._invalid(f"unknown texture stage state {state}")
+        v = self._check_value(sd, value, sd.name)
+        if v is None:
+            return self._invalid(f"{deref(value)!r} is not a valid value for {sd.name}")
+        if sd.name == "D3DTSS_ADDRESS":
+            # ADDRESS sets U and V together (Wine ddraw device.c writes both).
+            self.stage_states[stage]["D3DTSS_ADDRESSU"] = v
+            self.stage_states[stage]["D3DTSS_ADDRESSV"] = v
+        self.stage_states[stage][sd.name] = v
+        return self._ok()
+
+    def GetTextureStageState(self, stage, state, out):
+        stage = self.int_(stage, "stage")
+        state = self.int_(state, "state")
+        sd = spec.TEXTURE_STAGE_STATES.get(state)
+        if not 0 <= stage <= 7 or sd is None:
+            return self._invalid(f"invalid GetTextureStageState({stage}, {state})")
+        v = self.stage_states[stage][sd.name]
+        if isinstance(sd.type, FloatBits):
+            v = float_bits(v)
+        self.out(out, v)
+        return self._ok()
+
+    def SetRenderState(self, state, value):
+        state = self.int_(state, "state")
+        sd = spec.RENDER_STATES.get(state)
+        if sd is None:
+            return self._invalid(f"unknown render state {state}")
+        v = self._check_value(sd, value, sd.name)
+        if v is None:
+            return self._invalid(f"{deref(value)!r} is not a valid value for {sd.name}")
+        self.render_states[state] = v
+        if sd.name == "D3DRENDERSTATE_TEXTUREMAPBLEND":
+            self._apply_texturemapblend(v)
+        elif sd.name in ("D3DRENDERSTATE_FOGENABLE",) and v:
+            self._warn_once("fog", "fog is not modelled by tracevm; FOGENABLE is ignored")
+        return self._ok()
+
+    def _warn_once(self, key: str, message: str) -> None:
+        if key not in self._warned:
+            self._warned.add(key)
+            self.warn(message)
+
+    def _apply_texturemapblend(self, mode: int) -> None:
+        """DX5 TEXTUREMAPBLEND expressed as stage-0 states, as DX6 drivers and Wine's
+        ddraw (device.c) do (semantics.md §1.4)."""
+        st = self.stage_states[0]
+        tex = self.textures[0]
+        has_alpha = tex is not None and tex.has_alpha
+        T, C = E("D3DTA_TEXTURE"), E("D3DTA_CURRENT")
+        name = enums.name_of("D3DTBLEND", mode)
+        sel1, sel2 = E("D3DTOP_SELECTARG1"), E("D3DTOP_SELECTARG2")
+        if name == "D3DTBLEND_MODULATE":
+            color, alpha = E("D3DTOP_MODULATE"), (sel1 if has_alpha else sel2)
+        elif name == "D3DTBLEND_ADD":
+            color, alpha = E("D3DTOP_ADD"), sel2
+        elif name == "D3DTBLEND_MODULATEALPHA":
+            color, alpha = E("D3DTOP_MODULATE"), E("D3DTOP_MODULATE")
+        elif name in ("D3DTBLEND_DECAL", "D3DTBLEND_COPY"):
+            color, alpha = sel1, sel1
+        elif name == "D3DTBLEND_DECALALPHA":
+            color, alpha = E("D3DTOP_BLENDTEXTUREALPHA"), sel2
+        else:
+            self._warn_once(f"tblend{mode}", f"TEXTUREMAPBLEND {name or mode} is not supported; stage 0 unchanged")
+            return
+        st.update({"D3DTSS_COLOROP": color, "D3DTSS_COLORARG1": T, "D3DTSS_COLORARG2": C,
+                   "D3DTSS_ALPHAOP": alpha, "D3DTSS_ALPHAARG1": T, "D3DTSS_ALPHAARG2": C})
+
+    def GetRenderState(self, state, out):
+        state = self.int_(state, "state")
+        if state not in self.render_states:
+            return self._invalid(f"unknown render state {state}")
+        self.out(out, self.render_states[state])
+        return self._ok()
+
+    def SetTexture(self, stage, texture):
+        stage = self.int_(stage, "stage")
+        if not 0 <= stage <= 7:
+            return self._invalid(f"texture stage {stage} is out of range (0-7)")
+        tex = deref(texture)
+        if isinstance(tex, (int, float)) and tex == 0 or tex is None:
+            self.textures[stage] = None
+        elif isinstance(tex, Texture):
+            self.textures[stage] = tex
+        else:
+            return self._invalid("SetTexture needs a texture from tvCreateTexture/tvLoadTexture or NULL")
+        return self._ok()
+
+    def GetTexture(self, stage, out):
+        stage = self.int_(stage, "stage")
+        if not 0 <= stage <= 7:
+            return self._invalid(f"texture stage {stage} is out of range (0-7)")
+        self.out(out, self.textures[stage] or 0)
+        return self._ok()
+
+    # ------------------------------------------------------------ scene, clear, present
+
+    def BeginScene(self):
+        if self.in_scene:
+            return self._invalid("BeginScene inside a scene")
+        self.in_scene = True
+        return self._ok()
+
+    def EndScene(self):
+        if not self.in_scene:
+            return self._invalid("EndScene without BeginScene")
+        self.in_scene = False
+        return self._ok()
+
+    def Clear(self, count, rects, flags, color, z, stencil):
+        count = self.int_(count, "count")
+        flags = self.int_(flags, "flags")
+        col = d3dcolor(self.int_(color, "color")) if flags & E("D3DCLEAR_TARGET") else None
+        depth = self.num(z, "z") if flags & E("D3DCLEAR_ZBUFFER") else None
+        if col is None and depth is None:
+            return self._ok()
+        x, y, w, h = self.viewport[:4]
+        # IDirect3DDevice7::Clear with no rectangles clears the viewport.
+        areas = [(x, y, x + w, y + h)]
+        r = deref(rects)
+        if count > 0 and isinstance(r, ArrayValue):
+            vals = [int(v) for v in flatten(r)]
+            if len(vals) < 4 * count:
+                return self._invalid(f"Clear: {count} rectangle(s) need {4 * count} numbers")
+            areas = [tuple(vals[4 * i:4 * i + 4]) for i in range(count)]
+        for a in areas:
+            self.backend.clear(col, depth, a)
+        return self._ok()
+
+    def Present(self):
+        self.present()
+        return self._ok()
+
+    def Flip(self):
+        self.present()
+        return self._ok()
+
+    def Release(self):
+        return 0
+
+    def ValidateDevice(self, out):
+        self.out(out, 1)
+        return self._ok()
+
+    # ------------------------------------------------------------ transforms, lights, viewport
+
+    def SetTransform(self, state, matrix):
+        state = self.int_(state, "state")
+        name = enums.name_of("D3DTRANSFORMSTATE", state)
+        if name is None:
+            return self._invalid(f"unknown transform state {state}")
+        self.transforms[name] = matrix_from(self, matrix)
+        return self._ok()
+
+    def GetTransform(self, state, out):
+        state = self.int_(state, "state")
+        name = enums.name_of("D3DTRANSFORMSTATE", state)
+        if name is None:
+            return self._invalid(f"unknown transform state {state}")
+        m = self.transforms.get(name, identity())
+        self.out(out, ArrayValue([float(x) for x in m.reshape(-1)]))
+        return self._ok()
+
+    def MultiplyTransform(self, state, matrix):
+        state = self.int_(state, "state")
+        name = enums.name_of("D3DTRANSFORMSTATE", state)
+        if name is None:
+            return self._invalid(f"unknown transform state {state}")
+        self.transforms[name] = matrix_from(self, matrix) @ self.transforms.get(name, identity())
+        return self._ok()
+
+    def _transform(self, name: str) -> np.ndarray:
+        return self.transforms.get(name, identity())
+
+    def SetLight(self, index, light):
+        index = self.int_(index, "index")
+        vals = self.floats(light, None, "light")
+        vals = vals + [0.0] * max(0, 26 - len(vals))
+        tname = enums.name_of("D3DLIGHTTYPE", int(vals[0]))
+        if tname not in _LIGHT_TYPE:
+            return self._invalid(f"unknown light type {int(vals[0])}")
+        self.lights[index] = D3DLight(
+            type=_LIGHT_TYPE[tname], diffuse=tuple(vals[1:5]), specular=tuple(vals[5:9]),
+            ambient=tuple(vals[9:13]), position=tuple(vals[13:16]), direction=tuple(vals[16:19]),
+            range=vals[19], falloff=vals[20], attenuation=tuple(vals[21:24]), theta=vals[24], phi=vals[25])
+        return self._ok()
+
+    def LightEnable(self, index, enable):
+        index = self.int_(index, "index")
+        if index not in self.lights:
+            # D3D7 creates a default directional light when an unset index is enabled.
+            self.lights[index] = D3DLight("directional", (1, 1, 1, 0), (0, 0, 0, 0), (0, 0, 0, 0),
+                                          (0, 0, 0), (0, 0, 1))
+        if self.int_(enable, "enable"):
+            self.light_on.add(index)
+        else:
+            self.light_on.discard(index)
+        return self._ok()
+
+    def SetMaterial(self, material):
+        v = self.floats(material, 16, "material")
+        v = v + [0.0] * max(0, 17 - len(v))
+        self.material = D3DMaterial(tuple(v[0:4]), tuple(v[4:8]), tuple(v[8:12]), tuple(v[12:16]), v[16])
+        return self._ok()
+
+    def SetViewport(self, viewport):
+        v = self.floats(viewport, 4, "viewport")
+        v = v + [0.0, 1.0][len(v) - 4:] if len(v) < 6 else v
+        x, y, w, h = (int(a) for a in v[:4])
+        if w <= 0 or h <= 0:
+            return self._invalid("SetViewport: width and height must be positive")
+        self.viewport = (x, y, w, h, float(v[4]), float(v[5]))
+        return self._ok()
+
+    # ------------------------------------------------------------ drawing
+
+    def DrawPrimitive(self, ptype, fvf, vertices, count, flags):
+        return self._draw(ptype, fvf, vertices, self.int_(count, "vertexCount"), None, flags)
+
+    def DrawIndexedPrimitive(self, ptype, fvf, vertices, vcount, indices, icount, flags):
+        icount = self.int_(icount, "indexCount")
+        idx = deref(indices)
+        if not isinstance(idx, ArrayValue):
+            return self._invalid("DrawIndexedPrimitive needs an index array")
+        ind = idx.to_numpy(np.int64)
+        if len(ind) < icount:
+            return self._invalid(f"the index array holds {len(ind)} indices, indexCount is {icount}")
+        return self._draw(ptype, fvf, vertices, self.int_(vcount, "vertexCount"), ind[:icount], flags)
+
+    def _layout(self, fvf: int):
+        """Offsets of the vertex components for ``fvf`` (semantics.md §1.6)."""
+        pos = fvf & E("D3DFVF_POSITION_MASK")
+        off = 0
+        lay = {}
+        if pos == E("D3DFVF_XYZRHW"):
+            lay["pos"] = (0, 4)
+            off = 4
+        elif pos == E("D3DFVF_XYZ"):
+            lay["pos"] = (0, 3)
+            off = 3
+        elif pos:
+            nb = (pos - E("D3DFVF_XYZ")) // 2  # XYZB1..5: 3 + n blend weights
+            lay["pos"] = (0, 3)
+            off = 3 + nb
+        else:
+            return None
+        if fvf & E("D3DFVF_NORMAL"):
+            lay["normal"] = off
+            off += 3
+        if fvf & E("D3DFVF_RESERVED1"):
+            off += 1
+        if fvf & E("D3DFVF_DIFFUSE"):
+            lay["diffuse"] = off
+            off += 1
+        if fvf & E("D3DFVF_SPECULAR"):
+            lay["specular"] = off
+            off += 1
+        ntex = (fvf & E("D3DFVF_TEXCOUNT_MASK")) >> E("D3DFVF_TEXCOUNT_SHIFT")
+        tex = []
+        for i in range(ntex):
+            code = (fvf >> (16 + 2 * i)) & 3
+            size = {0: 2, 1: 3, 2: 4, 3: 1}[code]
+            tex.append((off, size))
+            off += size
+        lay["tex"] = tex
+        lay["stride"] = off
+        return lay
+
+    def _draw(self, ptype, fvf, vertices, count, indices, flags):
+        ptype = self.int_(ptype, "type")
+        fvf = self.int_(fvf, "fvf")
+        flags = self.int_(flags, "flags") if flags is not None else 0
+        prim = _PRIM.get(enums.name_of("D3DPT", ptype))
+        if prim is None:
+            return self._invalid(f"unknown primitive type {ptype}")
+        lay = self._layout(fvf)
+        if lay is None:
+            return self._invalid(f"the FVF 0x{fvf:x} has no position")
+        v = deref(vertices)
+        if not isinstance(v, ArrayValue):
+            return self._invalid("the vertices must be an array of records")
+        if isinstance(v.items, np.ndarray) and v.items.ndim == 2:
+            data = v.items.astype(np.float64, copy=False)
+            if data.shape[1] != lay["stride"]:
+                return self._invalid(f"the vertex array has {data.shape[1]} values per vertex, the FVF needs {lay['stride']}")
+        else:
+            flat = v.to_numpy(np.float64)
+            stride = lay["stride"]
+            if len(flat) % stride:
+                return self._invalid(f"the vertex array holds {len(flat)} values, not a multiple of the "
+                                     f"{stride} the FVF needs per vertex")
+            data = flat.reshape(-1, stride)
+        if count > len(data):
+            return self._invalid(f"vertexCount is {count} but the array holds {len(data)} vertices")
+        data = data[:count]
+        if indices is not None and len(indices) and (indices.min() < 0 or indices.max() >= count):
+            return self._invalid("an index is outside the vertex array")
+        if count == 0:
+            return self._ok()
+        self.submit(self._drawcall(prim, data, lay, indices, flags))
+        return self._ok()
+
+    def _drawcall(self, prim, data, lay, indices, flags) -> DrawCall:
+        n = len(data)
+        p0, pn = lay["pos"]
+        pretransformed = pn == 4
+        pos = np.ones((n, 4))
+        pos[:, :pn] = data[:, p0:p0 + pn]
+        normal = data[:, lay["normal"]:lay["normal"] + 3].copy() if "normal" in lay else None
+        has_color = "diffuse" in lay
+        has_spec = "specular" in lay
+        color = d3dcolor_array(data[:, lay["diffuse"]]) if has_color else np.ones((n, 4), np.float32)
+        spec_c = d3dcolor_array(data[:, lay["specular"]]) if has_spec else np.zeros((n, 4), np.float32)
+        tcs = []
+        for i in range(8):
+            tc = np.zeros((n, 4), np.float32)
+            tc[:, 3] = 1.0
+            if i < len(lay["tex"]):
+                off, size = lay["tex"][i]
+                tc[:, :size] = data[:, off:off + size]
+            tcs.append(tc)
+        verts = Vertices(position=pos, color=color, specular=spec_c, texcoords=tcs, normal=normal,
+                         pretransformed=pretransformed, has_color=has_color, has_specular=has_spec,
+                         has_normal=normal is not None)
+        world = self._transform("D3DTRANSFORMSTATE_WORLD")
+        view = self._transform("D3DTRANSFORMSTATE_VIEW")
+        proj = self._transform("D3DTRANSFORMSTATE_PROJECTION")
+        # DX6 lights a vertex iff it is not pre-transformed, has a normal and DONOTLIGHT is
+        # not passed (Wine ddraw4 test); DX7's LIGHTING render state can switch it off.
+        lit = (not pretransformed and normal is not None and not flags & E("D3DDP_DONOTLIGHT")
+               and bool(self._rs("D3DRENDERSTATE_LIGHTING")))
+        lighting = Lighting(api="d3d", enabled=lit)
+        if lit:
+            inv_view = np.linalg.inv(view)
+            lighting = Lighting(
+                api="d3d", enabled=True,
+                lights=[self.lights[i] for i in sorted(self.light_on)],
+                material=self.material,
+                ambient=d3dcolor(self._rs("D3DRENDERSTATE_AMBIENT") or 0),
+                specular=bool(self._rs("D3DRENDERSTATE_SPECULARENABLE")),
+                local_viewer=bool(self._rs("D3DRENDERSTATE_LOCALVIEWER")),
+                color_material="DIFFUSE" if has_color and self._rs("D3DRENDERSTATE_COLORVERTEX") else None,
+                normalize=True,  # Wine forces NORMALIZENORMALS on pre-DX7 devices (ddraw device.c)
+                world=world.T.copy(),
+                eye_position=tuple(inv_view[3, :3]))
+        tex_m, tex_proj = self._texture_transforms()
+        vs = VertexState(modelview=(world @ view).T.copy(), projection=proj.T.copy(),
+                         viewport=self.viewport, api="d3d", texture_matrices=tex_m,
+                         texture_projected=tex_proj, lighting=lighting)
+        units = [self._unit(i) for i in range(8)]
+        program = lower_d3d(self.stage_states, self.textures,
+                            {sd.name: self.render_states.get(sd.value) for sd in spec.RENDER_STATES.values()})
+        return DrawCall(primitive=prim, vertices=verts, indices=indices, vertex_state=vs,
+                        raster=self._raster(), units=units, program=program, api="d3d",
+                        raw_state={"stages": [dict(s) for s in self.stage_states],
+                                   "render": {sd.name: self.render_states.get(sd.value)
+                                              for sd in spec.RENDER_STATES.values()}})
+
+    def _texture_transforms(self):
+        """D3DTSS_TEXTURETRANSFORMFLAGS per stage as column-vector matrices on (s, t, r, q).
+
+        D3D applies the matrix to the row vector of the coordinates with the missing
+        components set so that 2D coordinates are translated by rows 3 (_31, _32): the
+        input is (u, v, 1, 0) for 2-float sets (DX7 docs, "Texture Coordinate
+        Transformations"). COUNTn keeps n outputs; PROJECTED divides by the last one."""
+        mats, proj = [None] * 8, [False] * 8
+        for i in range(8):
+            flags = self.stage_states[i]["D3DTSS_TEXTURETRANSFORMFLAGS"]
+            count = flags & 0xFF
+            if not count:
+                continue
+            m = self._transform(f"D3DTRANSFORMSTATE_TEXTURE{i}").T  # column form
+            # (s, t, r, q) arrive as (u, v, 0, 1): feed (u, v, 1, 0) to the D3D matrix.
+            swap = np.array([[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 0, 1], [0, 0, 1, 0]], float)
+            full = m @ swap
+            projected = bool(flags & E("D3DTTFF_PROJECTED"))
+            keep = min(count, 4)
+            out = np.zeros((4, 4))
+            if projected:
+                # the last counted component becomes q; the ones before it are s, t, r
+                out[:keep - 1] = full[:keep - 1]
+                out[3] = full[keep - 1]
+            else:
+                out[:min(keep, 3)] = full[:min(keep, 3)]
+                out[3, 3] = 1.0  # the input q is 1 for D3D coordinates
+            mats[i] = out
+            proj[i] = projected
+        return mats, proj
+
+    def _unit(self, i: int) -> TextureUnit:
+        st = self.stage_states[i]
+        tex = self.textures[i]
+        mag = enums.name_of("D3DTFG", st["D3DTSS_MAGFILTER"])
+        minf = enums.name_of("D3DTFN", st["D3DTSS_MINFILTER"])
+        mip = enums.name_of("D3DTFP", st["D3DTSS_MIPFILTER"])
+        # FLATCUBIC, GAUSSIANCUBIC and ANISOTROPIC are modelled as LINEAR.
+        magf = "nearest" if mag == "D3DTFG_POINT" else "linear"
+        minf_ = "nearest" if minf == "D3DTFN_POINT" else "linear"
+        mipf = {"D3DTFP_NONE": "none", "D3DTFP_POINT": "nearest", "D3DTFP_LINEAR": "linear"}.get(mip, "none")
+        au = _ADDRESS.get(enums.name_of("D3DTADDRESS", st["D3DTSS_ADDRESSU"]), "wrap")
+        av = _ADDRESS.get(enums.name_of("D3DTADDRESS", st["D3DTSS_ADDRESSV"]), "wrap")
+        tci = st["D3DTSS_TEXCOORDINDEX"]
+        if tci >> 16 and tex is not None:
+            self._warn_once(f"tci{i}", f"stage {i}: D3DTSS_TCI_* texture-coordinate generation is not "
+                            "modelled; the coordinate set index is used")
+        return TextureUnit(texture=tex, target="2d", coord_set=tci & 0xFFFF, min_filter=minf_,
+                           mag_filter=magf, mip_filter=mipf, address=(au, av, "wrap"),
+                           border_color=d3dcolor(st["D3DTSS_BORDERCOLOR"]),
+                           lod_bias=float(st["D3DTSS_MIPMAPLODBIAS"]),
+                           base_level=int(st["D3DTSS_MAXMIPLEVEL"]))
+
+    def _raster(self) -> RasterState:
+        rs = self._rs
+        cull = {"D3DCULL_NONE": "none", "D3DCULL_CW": "cw", "D3DCULL_CCW": "ccw"}.get(
+            enums.name_of("D3DCULL", rs("D3DRENDERSTATE_CULLMODE")), "none")
+        shade = "flat" if enums.name_of("D3DSHADE", rs("D3DRENDERSTATE_SHADEMODE")) == "D3DSHADE_FLAT" else "gouraud"
+        fill = {"D3DFILL_POINT": "point", "D3DFILL_WIREFRAME": "wireframe"}.get(
+            enums.name_of("D3DFILL", rs("D3DRENDERSTATE_FILLMODE")), "solid")
+        src = enums.name_of("D3DBLEND", rs("D3DRENDERSTATE_SRCBLEND"))
+        dst = enums.name_of("D3DBLEND", rs("D3DRENDERSTATE_DESTBLEND"))
+        # BOTHSRCALPHA / BOTHINVSRCALPHA set both factors (Wine state.c).
+        if src == "D3DBLEND_BOTHSRCALPHA":
+            sf, df = "src_alpha", "one_minus_src_alpha"
+        elif src == "D3DBLEND_BOTHINVSRCALPHA":
+            sf, df = "one_minus_src_alpha", "src_alpha"
+        else:
+            sf, df = _BLEND.get(src, "one"), _BLEND.get(dst, "zero")
+        return RasterState(
+            cull=cull, shade=shade, flat_vertex="first", fill=fill,
+            depth_test=bool(rs("D3DRENDERSTATE_ZENABLE")),
+            depth_func=_CMP.get(enums.name_of("D3DCMP", rs("D3DRENDERSTATE_ZFUNC")), "lequal"),
+            depth_write=bool(rs("D3DRENDERSTATE_ZWRITEENABLE")),
+            alpha_test=bool(rs("D3DRENDERSTATE_ALPHATESTENABLE")),
+            alpha_func=_CMP.get(enums.name_of("D3DCMP", rs("D3DRENDERSTATE_ALPHAFUNC")), "always"),
+            alpha_ref=(int(rs("D3DRENDERSTATE_ALPHAREF") or 0) & 0xFF) / 255.0,
+            blend=bool(rs("D3DRENDERSTATE_ALPHABLENDENABLE")), src_blend=sf, dst_blend=df)
+
+    # ------------------------------------------------------------ dumps
+
+    def state_snapshot(self) -> dict:
+        stages = []
+        for i, st in enumerate(self.stage_states):
+            d = {}
+            for sd in spec.TEXTURE_STAGE_STATES.values():
+                d[sd.name] = symbolic(sd, st[sd.name])
+            stages.append(d)
+        rs = {}
+        for sd in spec.RENDER_STATES.values():
+            rs[sd.name] = symbolic(sd, self.render_states.get(sd.value))
+        return {
+            "api": "d3d",
+            "stages": stages,
+            "textures": [None if t is None else f"{t.name} {t.describe()}" for t in self.textures],
+            "render_states": rs,
+            "transforms": {k: [float(x) for x in m.reshape(-1)] for k, m in sorted(self.transforms.items())},
+            "lights": {str(i): dict(vars(l), enabled=i in self.light_on) for i, l in sorted(self.lights.items())},
+            "material": dict(vars(self.material)),
+            "viewport": dict(zip(("X", "Y", "Width", "Height", "MinZ", "MaxZ"), self.viewport)),
+        }
+
+
+def symbolic(sd, value):
+    """A state value by name where the spec's type names its family."""
+    t = sd.type
+    if value is None:
+        return None
+    if isinstance(t, FloatBits):
+        return float(value)
+    if isinstance(t, Color):
+        return f"0x{int(value) & 0xFFFFFFFF:08X}"
+    if isinstance(t, Flags):
+        return enums.flag_names(t.families[0], value)
+    if isinstance(t, Enum):
+        for fam in t.families:
+            n = enums.name_of(fam, value)
+            if n:
+                return n
+        return value
+    type_name = type(t).__name__
+    if type_name == "Bool":
+        return "TRUE" if value else "FALSE"
+    return value
