@@ -1,0 +1,143 @@
+"""dump --state formatting and diff-state over hand-built snapshots (no trace run)."""
+import json
+
+from tracevm.tools import statedump
+from tracevm.tools.statedump import Snapshot
+
+
+def d3d_state(alphaop="D3DTOP_ADDSIGNED"):
+    stages = []
+    for i in range(8):
+        stages.append({
+            "D3DTSS_COLOROP": ["D3DTOP_MODULATE", "D3DTOP_SELECTARG2"][i] if i < 2 else "D3DTOP_DISABLE",
+            "D3DTSS_COLORARG1": "D3DTA_TEXTURE",
+            "D3DTSS_ALPHAOP": ["D3DTOP_SELECTARG1", alphaop][i] if i < 2 else "D3DTOP_DISABLE",
+            "D3DTSS_ALPHAARG1": "D3DTA_TEXTURE | D3DTA_COMPLEMENT" if i == 1 else "D3DTA_TEXTURE",
+            "D3DTSS_BUMPENVMAT00": 0.0,
+            "D3DTSS_TEXCOORDINDEX": i,
+        })
+    return {
+        "api": "d3d",
+        "stages": stages,
+        "textures": ["texture #1 64x64 A8R8G8B8, 7 level(s)"] * 2 + [None] * 6,
+        "render_states": {"D3DRENDERSTATE_ALPHABLENDENABLE": "TRUE",
+                          "D3DRENDERSTATE_SRCBLEND": "D3DBLEND_SRCALPHA",
+                          "D3DRENDERSTATE_DESTBLEND": "D3DBLEND_ZERO",
+                          "D3DRENDERSTATE_TEXTUREFACTOR": "0xFFFFFFFF"},
+        "transforms": {"D3DTRANSFORMSTATE_WORLD": [1.0, 0, 0, 0, 0, 1.0, 0, 0, 0, 0, 1.0, 0, 0.5, 0, 0, 1.0]},
+        "lights": {},
+        "material": {"diffuse": [1.0, 1.0, 1.0, 1.0], "power": 0.0},
+        "viewport": {"X": 0, "Y": 0, "Width": 64, "Height": 64, "MinZ": 0.0, "MaxZ": 1.0},
+    }
+
+
+def gl_state():
+    units = []
+    for i in range(8):
+        units.append({"enables": ["GL_TEXTURE_2D"] if i < 2 else [], "bindings": {"GL_TEXTURE_2D": 1},
+                      "texture": "GL texture 1 64x64 GL_RGBA8" if i < 2 else None,
+                      "texenv": {"GL_TEXTURE_ENV_MODE": "GL_COMBINE", "GL_COMBINE_RGB": "GL_MODULATE",
+                                 "GL_TEXTURE_ENV_COLOR": [0.0, 0.0, 0.0, 0.0], "GL_RGB_SCALE": 1.0}})
+    return {"api": "gl", "active_texture": "GL_TEXTURE1", "units": units,
+            "enables": {"GL_BLEND": True, "GL_DEPTH_TEST": False},
+            "blend": {"src": "GL_SRC_ALPHA", "dst": "GL_ZERO", "color": [0.0, 0.0, 0.0, 0.0]},
+            "depth": {"func": "GL_LESS", "mask": True},
+            "matrices": {"GL_MODELVIEW": [1.0] + [0.0] * 4 + [1.0] + [0.0] * 4 + [1.0] + [0.0] * 4 + [1.0]},
+            "error": "GL_NO_ERROR"}
+
+
+def test_d3d_text():
+    snap = Snapshot(call=42, name="DrawIndexedPrimitive", span="emboss.trace:40:1", frame=0, draw=0,
+                    state=d3d_state(), program=["stage 0: rgb   = clamp(tex0.rgb * diffuse.rgb)"],
+                    raster=["blend: out = src * src.a + dst * 0"])
+    text = statedump.format_snapshot(snap)
+    assert text.splitlines()[0] == "=== draw #0: call 42 DrawIndexedPrimitive at emboss.trace:40:1 (frame 0) ==="
+    assert "  stage 0: rgb   = clamp(tex0.rgb * diffuse.rgb)" in text
+    assert "api: d3d" in text
+    assert "  stage 1:" in text and "    D3DTSS_ALPHAOP       = D3DTOP_ADDSIGNED" in text
+    assert "    D3DTSS_ALPHAARG1     = D3DTA_TEXTURE | D3DTA_COMPLEMENT" in text
+    # stage 2 is where the cascade ends; 3..7 are summarised
+    assert "  stage 2:\n" in text and "  stage 3:\n" not in text
+    assert "stages 3-7: not reached (the cascade ends at stage 2" in text
+    assert "  stage 0: texture #1 64x64 A8R8G8B8, 7 level(s)" in text
+    assert "  stage 2: none" in text
+    assert "  D3DRENDERSTATE_SRCBLEND         = D3DBLEND_SRCALPHA" in text
+    assert "  D3DTRANSFORMSTATE_WORLD:" in text and "[      0.5         0         0         1 ]" in text
+    assert "  Width  = 64" in text
+    full = statedump.format_snapshot(snap, all_stages=True)
+    assert "  stage 7:\n" in full
+
+
+def test_gl_text():
+    text = "\n".join(statedump.format_state(gl_state()))
+    assert "active_texture: GL_TEXTURE1" in text
+    assert "  unit 1:" in text and "  unit 2:" not in text
+    assert "units 2, 3, 4, 5, 6, 7: texturing disabled" in text
+    assert "      GL_TEXTURE_ENV_MODE  = GL_COMBINE" in text
+    assert "      GL_TEXTURE_ENV_COLOR = (0, 0, 0, 0)" in text
+    assert "  GL_BLEND      = TRUE" in text
+    assert "blend:" in text and "  src   = GL_SRC_ALPHA" in text
+
+
+def test_json_roundtrip():
+    snaps = [Snapshot(call=3, name="glEnd", frame=1, draw=0, state=gl_state(), program=["x"])]
+    doc = json.loads(statedump.snapshots_json("a.trace", snaps))
+    assert doc["trace"] == "a.trace"
+    assert doc["snapshots"][0]["call"] == 3
+    assert doc["snapshots"][0]["state"]["units"][0]["texenv"]["GL_COMBINE_RGB"] == "GL_MODULATE"
+
+
+def test_flatten_and_diff():
+    a, b = d3d_state(), d3d_state("D3DTOP_ADDSIGNED2X")
+    b["render_states"]["D3DRENDERSTATE_DESTBLEND"] = "D3DBLEND_ONE"
+    b["render_states"]["D3DRENDERSTATE_ZENABLE"] = "D3DZB_TRUE"
+    d = statedump.diff_states(a, b)
+    assert ("stages[1].D3DTSS_ALPHAOP", "D3DTOP_ADDSIGNED", "D3DTOP_ADDSIGNED2X") in d
+    assert ("render_states.D3DRENDERSTATE_DESTBLEND", "D3DBLEND_ZERO", "D3DBLEND_ONE") in d
+    assert ("render_states.D3DRENDERSTATE_ZENABLE", "<absent>", "D3DZB_TRUE") in d
+    assert len(d) == 3
+    assert statedump.diff_states(a, d3d_state()) == []
+    # ints and floats of equal value are the same state
+    c = d3d_state()
+    c["stages"][0]["D3DTSS_BUMPENVMAT00"] = 0
+    assert statedump.diff_states(a, c) == []
+
+
+def test_diff_snapshot_lists_and_text():
+    prog = ["stage 0: rgb   = clamp(tex0.rgb * diffuse.rgb)", "stage 1: alpha = clamp(tex1.a' + cur.a - 0.5)"]
+    prog2 = ["stage 0: rgb   = clamp(tex0.rgb * diffuse.rgb)", "stage 1: alpha = clamp((tex1.a' + cur.a - 0.5) * 2)"]
+    sa = [Snapshot(call=10, draw=0, state=d3d_state(), program=prog, span="a.trace:5:1"),
+          Snapshot(call=20, draw=1, state=d3d_state(), program=prog)]
+    sb = [Snapshot(call=11, draw=0, state=d3d_state("D3DTOP_ADDSIGNED2X"), program=prog2),
+          Snapshot(call=21, draw=1, state=d3d_state(), program=prog),
+          Snapshot(call=31, draw=2, state=d3d_state(), program=prog)]
+    res = statedump.diff_snapshot_lists(sa, sb)
+    assert res["extra_b"] == [31] and res["extra_a"] == []
+    p0 = res["pairs"][0]
+    paths = {d[0]: (d[1], d[2]) for d in p0["diffs"]}
+    assert paths["combiner.stage 1: alpha"] == ("clamp(tex1.a' + cur.a - 0.5)",
+                                                  "clamp((tex1.a' + cur.a - 0.5) * 2)")
+    assert paths["state.stages[1].D3DTSS_ALPHAOP"] == ("D3DTOP_ADDSIGNED", "D3DTOP_ADDSIGNED2X")
+    assert res["pairs"][1]["diffs"] == []
+    text = statedump.format_diff(res, "a.trace", "b.trace")
+    assert "draw #0: call 10 (a.trace:5:1) | call 11" in text
+    assert "  state.stages[1].D3DTSS_ALPHAOP: D3DTOP_ADDSIGNED -> D3DTOP_ADDSIGNED2X" in text
+    assert "draw #1: call 20 | call 21: identical" in text
+    assert "only in b.trace: 1 more at calls 31" in text
+    assert text.splitlines()[-1] == "1 of 2 matching snapshot(s) differ"
+
+
+def test_cross_api_diff_compares_programs_in_neutral_names():
+    d3d = Snapshot(call=5, draw=0, state={"api": "d3d"},
+                   program=["stage 0: rgb   = clamp(tex0.rgb * diffuse.rgb)",
+                            "stage 1: alpha = clamp(tex1.a' + cur.a - 0.5)"],
+                   raster=["blend: out = src * src.a + dst * 0"])
+    gl = Snapshot(call=9, draw=0, state={"api": "gl"},
+                  program=["unit 0: rgb   = clamp(tex0.rgb * primary.rgb)",
+                           "unit 1: alpha = clamp(tex1.a' + prev.a - 0.5)"],
+                  raster=["blend: out = src * src.a + dst * 0"])
+    res = statedump.diff_snapshot_lists([d3d], [gl])
+    assert res["pairs"][0]["cross_api"] and res["pairs"][0]["diffs"] == []
+    gl.raster = ["blend: out = src * src.a + dst * 1"]
+    res = statedump.diff_snapshot_lists([d3d], [gl])
+    assert res["pairs"][0]["diffs"] == [["raster.blend: out", "src * src.a + dst * 0", "src * src.a + dst * 1"]]
