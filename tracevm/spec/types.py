@@ -211,6 +211,8 @@ class StateDef:
     legal: Optional[frozenset] = None
     since: str = ""    # "DX6", "DX7", "EXT_texture_env_combine", ...
     doc: str = ""
+    # number of values the state takes (GL pnames: TEXTURE_ENV_COLOR 4, POSITION 4, ...)
+    count: int = 1
 
     def default_for(self, index: int) -> Any:
         if index == 0 and self.default_stage0 is not None:
