@@ -10,7 +10,12 @@ and a client-array draw into an RGBA8 framebuffer object with a 24-bit depth buf
   (:mod:`.gl_lower`, Wine ``state.c`` style), move D3D's integer pixel centres onto GL's
   half-integer ones, remap clip z from [0, w] to [-w, w], and feed XYZRHW vertices as clip
   coordinates ``(x', y', z', 1) * w`` so perspective-correct interpolation survives.
-* Frames are read back with glReadPixels and flipped to top-row-first.
+* Orientation. GL draws render as GL does (window y up, row 0 at the bottom); frames are
+  read back and flipped to top-row-first. D3D draws render *y-flipped* (window y = screen
+  y): Mesa's gallium rasterizers apply a top-left fill rule in memory-row order, which in a
+  y-flipped target is exactly D3D's top-left rule, so pixels whose centre lies on an edge
+  are owned as D3D owns them (a half-pixel shift alone would hand horizontal edges to the
+  wrong side). The target is flipped in place if a trace were to switch.
 """
 from __future__ import annotations
 
@@ -142,6 +147,7 @@ class GLBackend(Backend):
         self.extensions = self._ctx.extensions
         self.units = min(MAX_UNITS, self._ctx.max_texture_units)
         self.width = self.height = 0
+        self._flipped = False   # True: memory row 0 is the top of the screen (D3D draws)
         self._fbo = self._color_rb = self._depth_rb = None
         self._textures: dict = {}
         self._env_cache = [dict() for _ in range(self.units)]
@@ -216,6 +222,7 @@ class GLBackend(Backend):
         GL.glDrawBuffer(GL.GL_COLOR_ATTACHMENT0)
         GL.glReadBuffer(GL.GL_COLOR_ATTACHMENT0)
         self.width, self.height = width, height
+        self._flipped = False
         self.clear((0.0, 0.0, 0.0, 0.0), 1.0)
         self._check("resize")
 
@@ -246,7 +253,7 @@ class GLBackend(Backend):
                 return
             GL.glEnable(GL.GL_SCISSOR_TEST)
             # rect is top-left origin; GL's window origin is bottom-left.
-            GL.glScissor(x0, self.height - y1, x1 - x0, y1 - y0)
+            GL.glScissor(x0, y0 if self._flipped else self.height - y1, x1 - x0, y1 - y0)
         GL.glClear(bits)
         GL.glDisable(GL.GL_SCISSOR_TEST)
         self._check("clear")
@@ -258,7 +265,41 @@ class GLBackend(Backend):
         data = GL.glReadPixels(0, 0, self.width, self.height, GL.GL_RGBA, GL.GL_UNSIGNED_BYTE)
         img = np.frombuffer(data, np.uint8).reshape(self.height, self.width, 4)
         self._check("read")
+        if self._flipped:
+            return img.copy()
         return img[::-1].copy()   # GL rows are bottom first; frames are top row first
+
+    def _orient(self, flipped: bool) -> None:
+        """Make memory row 0 the screen's top (``flipped``) or bottom, flipping the current
+        colour and depth contents if the orientation changes."""
+        if flipped == self._flipped:
+            return
+        GL = self.GL
+        w, h = self.width, self.height
+        fbo = int(GL.glGenFramebuffers(1))
+        crb, drb = (int(r) for r in GL.glGenRenderbuffers(2))
+        GL.glBindFramebuffer(GL.GL_FRAMEBUFFER, fbo)
+        GL.glBindRenderbuffer(GL.GL_RENDERBUFFER, crb)
+        GL.glRenderbufferStorage(GL.GL_RENDERBUFFER, GL.GL_RGBA8, w, h)
+        GL.glFramebufferRenderbuffer(GL.GL_FRAMEBUFFER, GL.GL_COLOR_ATTACHMENT0, GL.GL_RENDERBUFFER, crb)
+        GL.glBindRenderbuffer(GL.GL_RENDERBUFFER, drb)
+        GL.glRenderbufferStorage(GL.GL_RENDERBUFFER, GL.GL_DEPTH_COMPONENT24, w, h)
+        GL.glFramebufferRenderbuffer(GL.GL_FRAMEBUFFER, GL.GL_DEPTH_ATTACHMENT, GL.GL_RENDERBUFFER, drb)
+        GL.glBindFramebuffer(GL.GL_READ_FRAMEBUFFER, self._fbo)
+        GL.glBindFramebuffer(GL.GL_DRAW_FRAMEBUFFER, fbo)
+        GL.glDisable(GL.GL_SCISSOR_TEST)
+        GL.glColorMask(True, True, True, True)
+        GL.glDepthMask(True)
+        GL.glBlitFramebuffer(0, 0, w, h, 0, h, w, 0,
+                             GL.GL_COLOR_BUFFER_BIT | GL.GL_DEPTH_BUFFER_BIT, GL.GL_NEAREST)
+        GL.glBindFramebuffer(GL.GL_FRAMEBUFFER, fbo)
+        GL.glDeleteFramebuffers(1, [self._fbo])
+        GL.glDeleteRenderbuffers(2, [self._color_rb, self._depth_rb])
+        self._fbo, self._color_rb, self._depth_rb = fbo, crb, drb
+        GL.glDrawBuffer(GL.GL_COLOR_ATTACHMENT0)
+        GL.glReadBuffer(GL.GL_COLOR_ATTACHMENT0)
+        self._flipped = flipped
+        self._check("orientation flip")
 
     def close(self) -> None:
         if getattr(self, "_ctx", None) is None or self._ctx._closed:
@@ -315,6 +356,7 @@ class GLBackend(Backend):
     def _transform(self, call: DrawCall) -> None:
         GL = self.GL
         vs = call.vertex_state
+        self._orient(call.api == "d3d")
         if call.api == "d3d":
             if call.vertices.pretransformed:
                 # XYZRHW positions are already screen positions: the whole render target,
@@ -325,18 +367,19 @@ class GLBackend(Backend):
                 mv = np.eye(4)
             else:
                 x, y, w, h, zmin, zmax = vs.viewport
-                # D3D viewports are top-left origin (semantics: drawcall.VertexState).
-                GL.glViewport(int(x), int(self.height - y - h), int(w), int(h))
+                # D3D viewports are top-left origin, as is the y-flipped target.
+                GL.glViewport(int(x), int(y), int(w), int(h))
                 GL.glDepthRange(float(zmin), float(zmax))
                 # D3D clip z is [0, w]; GL's is [-w, w]: z' = 2z - w.
                 zfix = np.eye(4)
                 zfix[2] = (0.0, 0.0, 2.0, -1.0)
-                # D3D pixel centres are integers, GL's half-integers: the same pixel coverage
-                # needs window x + 0.5 and (window y up, screen y down) window y - 0.5.
-                # In NDC that is +1/W, -1/H (2 * 0.5 / size).
+                # Flip NDC y so window y runs down the screen like D3D's y_s = Y + (1-y)H/2.
+                # D3D pixel centres are integers, GL's half-integers: the same coverage needs
+                # window (x, y) + 0.5, in NDC +1/W, +1/H (2 * 0.5 / size).
                 pix = np.eye(4)
+                pix[1, 1] = -1.0
                 pix[0, 3] = 1.0 / float(w)
-                pix[1, 3] = -1.0 / float(h)
+                pix[1, 3] = 1.0 / float(h)
                 proj = pix @ zfix @ np.asarray(vs.projection, np.float64)
                 mv = np.asarray(vs.modelview, np.float64)
         else:
@@ -370,12 +413,14 @@ class GLBackend(Backend):
         if r.cull == "none":
             GL.glDisable(GL.GL_CULL_FACE)
         else:
-            # RasterState.cull names the *screen* winding (y down). GL's window y is up, which
-            # mirrors the winding: screen-CCW is window-CW, the GL back face with the default
-            # glFrontFace(GL_CCW) (kept, as two-sided lighting reads it).
+            # RasterState.cull names the *screen* winding (y down). In GL's y-up window that
+            # winding is mirrored (screen-CCW is window-CW, the GL back face with the default
+            # glFrontFace(GL_CCW), kept as two-sided lighting reads it); in the y-flipped
+            # target of D3D draws window winding is screen winding.
             GL.glEnable(GL.GL_CULL_FACE)
             GL.glFrontFace(GL.GL_CCW)
-            GL.glCullFace(GL.GL_BACK if r.cull == "ccw" else GL.GL_FRONT)
+            cull_window_cw = (r.cull == "ccw") != self._flipped
+            GL.glCullFace(GL.GL_BACK if cull_window_cw else GL.GL_FRONT)
         GL.glShadeModel(GL.GL_FLAT if r.shade == "flat" else GL.GL_SMOOTH)
         if self._has_provoking:
             # D3D flat shading takes the first vertex, GL the last (GL 3.2 §2.19 provoking vertex).
@@ -488,11 +533,11 @@ class GLBackend(Backend):
         if call.api == "d3d" and v.pretransformed:
             # (x, y, z, rhw) screen positions -> clip (x', y', z', 1) * w, with w = 1/rhw, so
             # GL's perspective-correct interpolation uses the same 1/w weights D3D does.
-            # Pixel centres: D3D's integer x maps to GL's x + 0.5; y flips (top-left origin).
+            # Pixel centres: D3D's integer (x, y) is GL's (x, y) + 0.5 in the y-flipped target.
             rhw = pos[:, 3]
             w = np.where(rhw != 0.0, 1.0 / np.where(rhw != 0.0, rhw, 1.0), 1.0)
             xn = 2.0 * (pos[:, 0] + 0.5) / self.width - 1.0
-            yn = 1.0 - 2.0 * (pos[:, 1] + 0.5) / self.height
+            yn = 2.0 * (pos[:, 1] + 0.5) / self.height - 1.0
             zn = 2.0 * pos[:, 2] - 1.0
             pos = np.stack([xn * w, yn * w, zn * w, w], axis=1)
         pos = np.ascontiguousarray(pos, np.float32)

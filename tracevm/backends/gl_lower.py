@@ -191,6 +191,11 @@ class _Lowerer:
             if EXT_BUMP not in self.ext:
                 raise GLLowerError(f"{where}: BUMPENVMAP needs {EXT_BUMP}, which this OpenGL driver lacks")
             raise GLLowerError(f"{where}: BUMPENVMAP on {EXT_BUMP} is not implemented by the gl backend")
+        if getattr(stage, "texture_scale_unit", None) is not None:
+            # D3DTOP_PREMODULATE scales a texel by another unit's before any operand reads it;
+            # a GL texture environment only sees finished texels (Wine leaves it unimplemented).
+            raise GLLowerError(f"{where}: PREMODULATE (texel x texel of unit "
+                               f"{stage.texture_scale_unit}) has no GL texture-environment form")
         rgb, alpha = stage.rgb, stage.alpha
         if alpha.op is Op.DOT3 and rgb.op is not Op.DOT3:
             raise GLLowerError(f"{where}: DOTPRODUCT3 as the alpha operation alone has no GL form "
@@ -216,6 +221,11 @@ class _Lowerer:
             p.append((GL["GL_COMBINE_RGB"], GL["GL_DOT3_RGBA" if dot3_rgba else "GL_DOT3_RGB"]))
         else:
             p.append((GL["GL_COMBINE_RGB"], GL[_OP_COMBINE[rgb.op]]))
+        for ch in (rgb, alpha):
+            if ch.op in _COMBINE3_OPS:
+                self.need(EXT_COMBINE3, where, ch.op.value.upper())
+            if ch.op is Op.SUBTRACT:
+                self.need(EXT_COMBINE, where, "SUBTRACT")
         p += self.args_params(rgb.args, stage, k, where, True, False)
         p.append((GL["GL_RGB_SCALE"], self.scale(rgb.scale, where)))
         if dot3_rgba:
@@ -226,7 +236,13 @@ class _Lowerer:
             p.append((GL["GL_COMBINE_ALPHA"], GL[_OP_COMBINE[alpha.op]]))
             p += self.args_params(alpha.args, stage, k, where, False, False)
             p.append((GL["GL_ALPHA_SCALE"], self.scale(alpha.scale, where)))
-        return UnitEnv(k, p, self._texture_unit(stage, k), where)
+        return UnitEnv(k, p + self.constant(stage), self._texture_unit(stage, k), where)
+
+    @staticmethod
+    def constant(stage: Stage) -> list:
+        # D3D's TEXTUREFACTOR is one register; GL's TEXTURE_ENV_COLOR is per unit, so every
+        # unit gets the stage's constant (clamped to [0, 1] like glTexEnv does, GL 1.5 §3.8.13).
+        return [(GL["GL_TEXTURE_ENV_COLOR"], tuple(min(max(float(c), 0.0), 1.0) for c in stage.constant))]
 
     def stage_combine4(self, stage: Stage, k: int, where: str) -> UnitEnv:
         self.need(EXT_COMBINE4, where, f"{stage.rgb.op.value}/{stage.alpha.op.value}")
@@ -241,7 +257,7 @@ class _Lowerer:
                       GL["GL_ADD_SIGNED" if signed else "GL_ADD"]))
             p += self.args_params(args, stage, k, where, rgb, True)
             p.append((GL["GL_RGB_SCALE" if rgb else "GL_ALPHA_SCALE"], self.scale(ch.scale, where)))
-        return UnitEnv(k, p, self._texture_unit(stage, k), where)
+        return UnitEnv(k, p + self.constant(stage), self._texture_unit(stage, k), where)
 
     def _texture_unit(self, stage: Stage, k: int) -> Optional[int]:
         if stage.unit is not None and self.has_tex(stage.unit):
@@ -282,7 +298,7 @@ def lower_program(program: CombinerProgram, extensions, max_units: int = 8,
     referenced = set()
     for env in envs:
         for pname, value in env.params:
-            if GL["GL_TEXTURE0"] <= value < GL["GL_TEXTURE0"] + 32 and pname != GL["GL_TEXTURE_ENV_MODE"]:
+            if isinstance(value, int) and GL["GL_TEXTURE0"] <= value < GL["GL_TEXTURE0"] + 32:
                 referenced.add(value - GL["GL_TEXTURE0"])
     for u in sorted(referenced):
         if u >= len(envs) and unit_has_texture(u):
