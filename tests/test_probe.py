@@ -1,0 +1,75 @@
+"""probe: pixel-history formatting over hand-built events, and (once the API exists) the
+history of real renders checked against the rendered image."""
+import json
+
+import pytest
+
+from tracevm.tools import probe as P
+
+
+def events():
+    return [
+        {"kind": "fragment", "draw": 12, "primary": [1.0, 0.5, 0.25, 1.0], "secondary": [0.0, 0.0, 0.0, 0.0],
+         "coords": [[0.125, 0.375, 0.0]], "z": 0.5},
+        {"kind": "texture", "draw": 12, "unit": 0, "coords": (0.125, 0.375, 0.0), "lod": 0.0, "level": 0,
+         "filter": "nearest", "texels": [{"x": 1, "y": 3, "weight": 1.0, "value": [0.5, 0.5, 0.5, 1.0]}],
+         "value": (0.5, 0.5, 0.5, 1.0)},
+        {"kind": "stage", "draw": 12, "stage": 0, "origin": "D3D stage 0",
+         "rgb_args": [[0.5, 0.5, 0.5], [1.0, 0.5, 0.25]], "alpha_args": [[1.0]],
+         "rgb": [0.5, 0.25, 0.125], "alpha": [1.0]},
+        {"kind": "alpha_test", "draw": 12, "ref": 0.5, "func": "greater", "value": 1.0, "passed": True},
+        {"kind": "depth_test", "draw": 12, "z": 0.5, "stored": 1.0, "func": "lequal", "passed": True},
+        {"kind": "write", "draw": 12, "rgba8": [128, 64, 32, 255], "mask": [True, True, True, True]},
+        {"kind": "fragment", "draw": 20, "primary": [1.0, 1.0, 1.0, 0.5]},
+        {"kind": "blend", "draw": 20, "src": [1.0, 1.0, 1.0, 0.5], "dst": [0.502, 0.251, 0.1255, 1.0],
+         "src_factor": "src_alpha", "dst_factor": "one_minus_src_alpha", "result": [0.751, 0.6255, 0.5627, 0.75]},
+        {"kind": "write", "draw": 20, "rgba8": [192, 160, 143, 191], "mask": [True, True, True, True]},
+    ]
+
+
+def report(final=(192, 160, 143, 191)):
+    return P.ProbeReport("t.trace", 3, 4, 0, (8, 8), events(), final, 20,
+                         {12: "DrawPrimitive", 20: "DrawPrimitive"}, {12: "t.trace:10:1", 20: "t.trace:14:1"})
+
+
+def test_value_formatting():
+    assert P.fmt_color([0.5, 1.0]) == "(0.5000, 1.0000) = (128, 255)"
+    assert P.fmt_color([0.5]) == "0.5000 = 128" and P.fmt_color(1.0) == "1.0000 = 255"
+    assert P.fmt_field("coords", (0.125, 0.375)) == "(0.1250, 0.3750)"
+    assert P.fmt_field("rgba8", [1, 2, 3, 4]) == "(1, 2, 3, 4)"
+    assert P.fmt_field("primary", [1.0, 0.5, 0.25, 1.0]) == "(1.0000, 0.5000, 0.2500, 1.0000) = (255, 128, 64, 255)"
+    assert P.fmt_field("z", 0.5) == "0.5000"
+    assert P.parse_pixel("12,20") == (12, 20)
+    with pytest.raises(ValueError):
+        P.parse_pixel("12;20")
+
+
+def test_text_grouped_by_draw_with_final_line():
+    text = P.format_report(report())
+    lines = text.splitlines()
+    assert lines[0] == "pixel (3, 4) of frame 0 in t.trace (8x8): 2 draw(s) touch it"
+    assert "draw #12 DrawPrimitive at t.trace:10:1:" in lines
+    assert "draw #20 DrawPrimitive at t.trace:14:1:" in lines
+    assert lines.index("draw #12 DrawPrimitive at t.trace:10:1:") < lines.index("draw #20 DrawPrimitive at t.trace:14:1:")
+    assert "  texture unit 0: coords (0.1250, 0.3750, 0.0000), lod 0.0000, level 0, filter nearest" in lines
+    assert "      filtered value: (0.5000, 0.5000, 0.5000, 1.0000) = (128, 128, 128, 255)" in lines
+    assert "  stage 0 [D3D stage 0]:" in lines
+    assert "      rgb args: (0.5000, 0.5000, 0.5000) = (128, 128, 128), (1.0000, 0.5000, 0.2500) = (255, 128, 64)" in lines
+    assert "      rgb   = (0.5000, 0.2500, 0.1250) = (128, 64, 32)" in lines
+    assert "  alpha test: 1.0000 = 255 greater 0.5000 = 128 -> passed" in lines
+    assert "  depth test: z 0.5000 lequal stored 1.0000 -> passed" in lines
+    assert "  blend: out = src * src_alpha + dst * one_minus_src_alpha" in lines
+    assert "  write: (128, 64, 32, 255)" in lines
+    assert "      primary: (1.0000, 0.5000, 0.2500, 1.0000) = (255, 128, 64, 255)" in lines
+    assert lines[-1] == "final: pixel (3, 4) = (192, 160, 143, 191) written by draw #20"
+
+
+def test_final_line_variants_and_json():
+    r = report(final=(0, 0, 0, 0))
+    assert "later overwritten" in r.final_line()
+    r2 = P.ProbeReport("t.trace", 1, 1, None, (8, 8), [], (0, 0, 0, 0), None)
+    assert r2.final_line() == "final: pixel (1, 1) = (0, 0, 0, 0), not written by any draw (clear value)"
+    doc = json.loads(json.dumps(report().to_json()))
+    assert doc["writer"] == 20 and doc["final"] == [192, 160, 143, 191]
+    assert [d["call"] for d in doc["draws"]] == [12, 20]
+    assert doc["events"][2]["kind"] == "stage"
