@@ -194,6 +194,10 @@ class RasterState:
     color_mask: tuple = (True, True, True, True)
     line_width: float = 1.0
     point_size: float = 1.0
+    # Screen-space (y down) winding of front faces, for GL two-sided lighting. GL's
+    # default glFrontFace(GL_CCW) is counter-clockwise in window coordinates (y up),
+    # i.e. "cw" on screen; glFrontFace(GL_CW) is "ccw".
+    front_face: str = "cw"
 
 
 @dataclass

@@ -1,0 +1,41 @@
+"""The reference renderer: the numpy pipeline (:mod:`tracevm.pipeline.render`)."""
+from __future__ import annotations
+
+from typing import Optional
+
+import numpy as np
+
+from ..pipeline.framebuffer import Framebuffer
+from ..pipeline.render import draw as _draw
+from .base import Backend
+
+
+class NumpyBackend(Backend):
+    """Backend on :class:`Framebuffer`. ``probe`` (a PixelProbe or None) is passed to
+    every draw; ``precision`` ("float32" or "unorm8") to the combiner."""
+
+    name = "numpy"
+
+    def __init__(self, precision: str = "float32"):
+        self.precision = precision
+        self.framebuffer: Optional[Framebuffer] = None
+        self.probe = None
+
+    def resize(self, width: int, height: int) -> None:
+        self.framebuffer = Framebuffer(width, height)
+
+    def _fb(self) -> Framebuffer:
+        if self.framebuffer is None:
+            # the contract's default render target (TRACE_LANGUAGE.md §1: 256x256)
+            self.framebuffer = Framebuffer(256, 256)
+        return self.framebuffer
+
+    def clear(self, color: Optional[tuple], depth: Optional[float],
+              rect: Optional[tuple] = None) -> None:
+        self._fb().clear(color=color, depth=depth, rect=rect)
+
+    def draw(self, call) -> None:
+        _draw(self._fb(), call, precision=self.precision, probe=self.probe)
+
+    def read(self) -> np.ndarray:
+        return self._fb().to_rgba8()

@@ -1,0 +1,64 @@
+"""The RGBA8 + depth render target of the numpy pipeline.
+
+Colour is stored planar, ``(4, H, W)`` float32, each value an exact multiple of 1/255
+(the target is RGBA8: every write rounds to the nearest 1/255, see ``output.quantize8``);
+depth is ``(H, W)`` float32, 1.0 when cleared. Row 0 is the top of the screen for both
+APIs (docs/ARCHITECTURE.md "Conventions").
+"""
+from __future__ import annotations
+
+from typing import Optional
+
+import numpy as np
+
+
+class Framebuffer:
+    """color: (4, H, W) float32 (k/255 values); depth: (H, W) float32."""
+
+    def __init__(self, width: int, height: int):
+        self.width = int(width)
+        self.height = int(height)
+        self.color = np.zeros((4, self.height, self.width), np.float32)
+        self.depth = np.ones((self.height, self.width), np.float32)
+
+    def _region(self, rect):
+        if rect is None:
+            return slice(0, self.height), slice(0, self.width)
+        x0, y0, x1, y1 = (int(v) for v in rect)
+        x0, x1 = max(0, x0), min(self.width, x1)
+        y0, y1 = max(0, y0), min(self.height, y1)
+        if x1 <= x0 or y1 <= y0:
+            return None
+        return slice(y0, y1), slice(x0, x1)
+
+    def clear(self, color: Optional[tuple] = None, depth: Optional[float] = None,
+              rect: Optional[tuple] = None) -> None:
+        """Clear colour (RGBA floats, rounded to RGBA8) and/or depth (clamped to [0, 1]).
+        ``rect`` = (x0, y0, x1, y1) screen pixels, top-left origin, exclusive end."""
+        reg = self._region(rect)
+        if reg is None:
+            return
+        ys, xs = reg
+        if color is not None:
+            c = np.clip(np.asarray(color, np.float64).reshape(4), 0.0, 1.0)
+            # The clear value goes into an RGBA8 target too: round to nearest (GL 1.5 §4.2.3
+            # clears "as if" a fragment were written; D3D packs the D3DCOLOR bytes exactly).
+            # float32 division: the same k/255 values the output merger writes
+            q = np.floor(c * 255.0 + 0.5).astype(np.float32) / np.float32(255.0)
+            for ch in range(4):
+                self.color[ch, ys, xs] = q[ch]
+        if depth is not None:
+            self.depth[ys, xs] = np.float32(min(max(float(depth), 0.0), 1.0))
+
+    def to_rgba8(self) -> np.ndarray:
+        """(H, W, 4) uint8, top row first."""
+        # values are k/255 already; rint only removes float noise
+        out = np.rint(self.color * np.float32(255.0))
+        return np.ascontiguousarray(out.astype(np.uint8).transpose(1, 2, 0))
+
+    def copy(self) -> "Framebuffer":
+        fb = Framebuffer.__new__(Framebuffer)
+        fb.width, fb.height = self.width, self.height
+        fb.color = self.color.copy()
+        fb.depth = self.depth.copy()
+        return fb

@@ -1,0 +1,195 @@
+"""The output merger: alpha test -> depth test -> blend -> colour mask -> RGBA8 write.
+
+Works on one *layer* of fragments at a time: a set of fragments with distinct pixels
+(the rasterizer splits overlapping fragments into layers in primitive order, see
+``raster.layers``), so every gather/scatter below is free of write conflicts.
+Pixel addresses are flat indices into a band view of the framebuffer:
+``color`` (4, m) float32 and ``depth`` (m,) float32.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+_INV255 = np.float32(1.0 / 255.0)
+_F255 = np.float32(255.0)
+_HALF = np.float32(0.5)
+
+COMPARE_FUNCS = ("never", "less", "equal", "lequal", "greater", "notequal", "gequal", "always")
+
+
+def quantize8(x: np.ndarray, out: np.ndarray = None) -> np.ndarray:
+    """Round to the nearest k/255 (RGBA8 storage): floor(x*255 + 0.5) / 255, x in [0, 1].
+    Same float32 ops as ``Framebuffer.clear`` so equal values stay bit-identical."""
+    out = np.multiply(x, _F255, out=out)
+    np.add(out, _HALF, out=out)
+    np.floor(out, out=out)
+    np.divide(out, _F255, out=out)
+    return out
+
+
+def compare(func: str, a, b) -> np.ndarray:
+    """The eight comparison functions (D3DCMP_*, GL_NEVER..GL_ALWAYS): ``a func b``."""
+    if func == "less":
+        return np.less(a, b)
+    if func == "lequal":
+        return np.less_equal(a, b)
+    if func == "greater":
+        return np.greater(a, b)
+    if func == "gequal":
+        return np.greater_equal(a, b)
+    if func == "equal":
+        return np.equal(a, b)
+    if func == "notequal":
+        return np.not_equal(a, b)
+    n = np.shape(a)
+    if func == "never":
+        return np.zeros(n, bool)
+    if func == "always":
+        return np.ones(n, bool)
+    raise ValueError(f"unknown compare function {func!r}")
+
+
+def alpha_test(func: str, ref: float, alpha: np.ndarray) -> np.ndarray:
+    """Alpha test at 8-bit precision: the fragment alpha and the reference are both taken
+    as bytes before comparing (Mesa swrast s_alpha.c compares GLchan values; D3D's
+    ALPHAREF is a byte). Returns the pass mask (n,)."""
+    if func == "always":
+        return np.ones(alpha.shape, bool)
+    if func == "never":
+        return np.zeros(alpha.shape, bool)
+    a8 = np.floor(np.clip(alpha, 0.0, 1.0) * _F255 + _HALF)
+    r8 = np.float32(np.floor(min(max(float(ref), 0.0), 1.0) * 255.0 + 0.5))
+    return compare(func, a8, r8)
+
+
+def blend_factor(name: str, src: np.ndarray, dst: np.ndarray, const) -> object:
+    """Blend factor (4, n) array -- or a Python float for ZERO/ONE -- for RGBA.
+    Names and formulas: RasterState docstring; GL 1.5 table 4.1, D3DBLEND (semantics.md §5.3,
+    §1.5)."""
+    if name == "zero":
+        return 0.0
+    if name == "one":
+        return 1.0
+    if name == "src_color":
+        return src
+    if name == "one_minus_src_color":
+        return 1.0 - src
+    if name == "src_alpha":
+        return src[3:4]
+    if name == "one_minus_src_alpha":
+        return 1.0 - src[3:4]
+    if name == "dst_alpha":
+        return dst[3:4]
+    if name == "one_minus_dst_alpha":
+        return 1.0 - dst[3:4]
+    if name == "dst_color":
+        return dst
+    if name == "one_minus_dst_color":
+        return 1.0 - dst
+    if name == "src_alpha_saturate":
+        # f = min(As, 1 - Ad) for RGB, 1 for alpha (GL 1.5 table 4.1; D3DBLEND_SRCALPHASAT)
+        f = np.empty_like(src)
+        np.minimum(src[3], 1.0 - dst[3], out=f[0])
+        f[1] = f[0]
+        f[2] = f[0]
+        f[3] = 1.0
+        return f
+    c = np.asarray(const, np.float32).reshape(4, 1)
+    if name == "constant_color":
+        return c
+    if name == "one_minus_constant_color":
+        return 1.0 - c
+    if name == "constant_alpha":
+        return np.repeat(c[3:4], 4, axis=0)
+    if name == "one_minus_constant_alpha":
+        return np.repeat(1.0 - c[3:4], 4, axis=0)
+    raise ValueError(f"unknown blend factor {name!r}")
+
+
+def blend(src: np.ndarray, dst: np.ndarray, rs) -> np.ndarray:
+    """clamp(src * F_src + dst * F_dst), (4, n) float32 (FUNC_ADD, the only equation of
+    GL 1.x core and D3D6/7; the result is clamped, GL 1.5 §4.1.8)."""
+    fs = blend_factor(rs.src_blend, src, dst, rs.blend_color)
+    fd = blend_factor(rs.dst_blend, src, dst, rs.blend_color)
+    if isinstance(fs, float):
+        a = src if fs == 1.0 else None
+    else:
+        a = src * fs
+    if isinstance(fd, float):
+        b = dst if fd == 1.0 else None
+    else:
+        b = dst * fd
+    if a is None and b is None:
+        out = np.zeros_like(src)
+    elif a is None:
+        out = np.array(b, np.float32, copy=True)
+    elif b is None:
+        out = np.array(a, np.float32, copy=True)
+    else:
+        out = np.add(a, b, dtype=np.float32)
+    np.clip(out, 0.0, 1.0, out=out)
+    return out
+
+
+def merge_layer(color: np.ndarray, depth: np.ndarray, pix: np.ndarray, rgba: np.ndarray,
+                z: np.ndarray, rs, probe=None, probe_j=None) -> None:
+    """Output-merge one layer of fragments (distinct pixels) into a band.
+
+    color: (4, m) float32 view, depth: (m,) float32 view, pix: (n,) int flat indices into
+    them, rgba: (4, n) float32 combiner output, z: (n,) float32 window depth.
+    ``probe_j`` is the position of the probed pixel's fragment in this layer (or None)."""
+    keep = None
+    pj = probe_j
+    if rs.alpha_test:
+        ok = alpha_test(rs.alpha_func, rs.alpha_ref, rgba[3])
+        if pj is not None:
+            probe.record("alpha_test", ref=rs.alpha_ref, func=rs.alpha_func,
+                         value=rgba[3, pj], passed=bool(ok[pj]))
+        keep = ok
+    if rs.depth_test:
+        stored = depth[pix]
+        ok = compare(rs.depth_func, z, stored)
+        if pj is not None and (keep is None or keep[pj]):
+            probe.record("depth_test", z=z[pj], stored=stored[pj], func=rs.depth_func,
+                         passed=bool(ok[pj]))
+        keep = ok if keep is None else (keep & ok)
+        # Depth is written only by fragments that passed both tests, and only with the
+        # test enabled (GL 1.5 §4.1.5: a disabled depth test does not update the buffer;
+        # D3D ZENABLE=FALSE disables z-buffering entirely).
+        if rs.depth_write:
+            if keep.all():
+                depth[pix] = z
+            else:
+                depth[pix[keep]] = z[keep]
+    if keep is not None and not keep.all():
+        if pj is not None:
+            if not keep[pj]:
+                pj = None
+            else:
+                pj = int(np.count_nonzero(keep[:pj]))
+        pix = pix[keep]
+        rgba = rgba[:, keep]
+        if pix.size == 0:
+            return
+    mask = tuple(bool(m) for m in rs.color_mask)
+    if not any(mask):
+        return
+    if rs.blend:
+        dst = np.take(color, pix, axis=1)
+        out = blend(rgba, dst, rs)
+        if pj is not None:
+            probe.record("blend", src=rgba[:, pj], dst=dst[:, pj], src_factor=rs.src_blend,
+                         dst_factor=rs.dst_blend, result=out[:, pj])
+    else:
+        out = np.clip(rgba, 0.0, 1.0)
+    quantize8(out, out=out)
+    if all(mask):
+        color[:, pix] = out
+    else:
+        for ch in range(4):
+            if mask[ch]:
+                color[ch, pix] = out[ch]
+    if pj is not None:
+        written = np.take(color, [pix[pj]], axis=1)[:, 0]
+        probe.record("write", rgba8=[int(round(float(v) * 255.0)) for v in written],
+                     mask=list(mask))

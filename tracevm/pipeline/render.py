@@ -1,0 +1,435 @@
+"""One draw through the numpy pipeline:
+vertex -> assemble -> clip -> setup -> raster (bands) -> texture + combiner -> output.
+
+``draw(fb, call, precision=..., probe=...)`` is the entry point the numpy backend calls.
+Texturing and combining are :func:`tracevm.combiner.evaluate.evaluate`'s job; an empty
+combiner program (which by definition outputs PRIMARY, plus the secondary colour with
+``specular_add``, combiner/program.py) is computed here directly.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import assemble, clip as clipmod, raster
+from .fragments import FragmentInputs
+from .output import merge_layer, quantize8
+from .vertex import clip_positions, screen_map, texcoords, vertex_colors
+
+
+def _evaluate(program, units, frags, api, precision, probe):
+    """The combiner (texturing included); the empty program is PRIMARY (+ SECONDARY)."""
+    if not program.stages:
+        out = frags.primary.copy()
+        if program.specular_add:
+            out[:3] += frags.secondary[:3]
+            np.clip(out[:3], 0.0, 1.0, out=out[:3])
+        return out
+    from ..combiner.evaluate import evaluate
+    return evaluate(program, units, frags, api=api, precision=precision, probe=probe)
+
+
+@dataclass
+class _Layout:
+    """Columns of the per-vertex attribute table."""
+
+    K: int = 8
+    back: bool = False
+    tex: dict = field(default_factory=dict)      # unit -> first column of (s, t, r, q)
+
+    @property
+    def color_cols(self):
+        return list(range(16 if self.back else 8))
+
+
+def _needs_lod(unit) -> bool:
+    """Only filtering that depends on the level of detail needs derivatives."""
+    if unit is None or unit.texture is None:
+        return False
+    return unit.mip_filter != "none" or unit.min_filter != unit.mag_filter
+
+
+class _Draw:
+    """Per-draw state shared by the primitive paths."""
+
+    def __init__(self, fb, call, precision, probe):
+        self.fb = fb
+        self.call = call
+        self.precision = precision
+        self.probe = probe
+        vs = call.vertex_state
+        V = call.vertices
+        self.api = vs.api
+        self.smap = screen_map(vs, fb.width, fb.height, V.pretransformed)
+        self.clip = clip_positions(V, vs)
+        prim, sec, bprim, bsec = vertex_colors(V, vs)
+        self.used = sorted(u for u in call.program.units_used() if 0 <= u < 8)
+        tcs = texcoords(V, vs, call.units, self.used)
+        lay = _Layout(back=bprim is not None)
+        cols = [prim, sec]
+        if lay.back:
+            cols += [bprim, bsec]
+        k = 4 * len(cols)
+        for u in self.used:
+            lay.tex[u] = k
+            cols.append(tcs[u])
+            k += 4
+        lay.K = k
+        self.layout = lay
+        self.table = np.concatenate(cols, axis=1) if cols else np.zeros((V.count, 0))
+        self.planes = clipmod.planes(self.api, self.smap, fb.width, fb.height,
+                                     depth_clip=not V.pretransformed)
+        self.projected = [bool(vs.texture_projected[u]) if u < len(vs.texture_projected) else False
+                          for u in range(8)]
+        self.lod = {u: _needs_lod(call.units[u] if u < len(call.units) else None) for u in self.used}
+
+    # -- shading and merging of one fragment batch -----------------------------------
+    def colors_and_coords(self, val, grad_of, n):
+        """val(col) -> (n,) float32 value of attribute column ``col``; grad_of(col) ->
+        (d/di, d/dj) arrays or None. Builds the FragmentInputs planes."""
+        lay = self.layout
+        primary = np.empty((4, n), np.float32)
+        secondary = np.empty((4, n), np.float32)
+        for ch in range(4):
+            primary[ch] = val(ch)
+            secondary[ch] = val(4 + ch)
+        np.clip(primary, 0.0, 1.0, out=primary)
+        np.clip(secondary, 0.0, 1.0, out=secondary)
+        if self.precision == "unorm8":
+            quantize8(primary, out=primary)
+            quantize8(secondary, out=secondary)
+        coords = [None] * 8
+        derivs = [None] * 8
+        for u in self.used:
+            c0 = lay.tex[u]
+            st = np.empty((3, n), np.float32)
+            for ch in range(3):
+                st[ch] = val(c0 + ch)
+            q = None
+            if self.projected[u]:
+                q = val(c0 + 3)
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    np.divide(st, q, out=st)
+            coords[u] = st
+            if self.lod[u]:
+                d = np.zeros((6, n), np.float32)
+                gq = grad_of(c0 + 3) if q is not None else None
+                for ch in range(3):
+                    g = grad_of(c0 + ch)
+                    for ax in range(2):
+                        gv = g[ax] if g is not None else None
+                        if q is not None and gq is not None:
+                            # d(s/q) = (ds - (s/q) dq) / q
+                            gv = (0.0 if gv is None else gv) - st[ch] * gq[ax]
+                            with np.errstate(divide="ignore", invalid="ignore"):
+                                gv = gv / q
+                        elif q is not None and gv is not None:
+                            with np.errstate(divide="ignore", invalid="ignore"):
+                                gv = gv / q
+                        if gv is not None:
+                            d[ch + 3 * ax] = gv
+                derivs[u] = d
+        return primary, secondary, coords, derivs
+
+    def shade_merge(self, frags: FragmentInputs, z, invw, prim_id, y0, y1):
+        """Combiner + output merger for a batch whose pixels lie in rows [y0, y1)."""
+        fb = self.fb
+        call = self.call
+        probe = self.probe
+        W = fb.width
+        i = frags.x
+        j = frags.y
+        pf = ()
+        stash = {}
+        if probe is not None and y0 <= probe.y < y1:
+            pf = np.flatnonzero((i == probe.x) & (j == probe.y)).tolist()
+        rgba = _evaluate(call.program, call.units, frags, self.api, self.precision, None)
+        for f in pf:
+            saved = probe.events
+            probe.events = []
+            sub = FragmentInputs(
+                primary=frags.primary[:, f:f + 1].copy(), secondary=frags.secondary[:, f:f + 1].copy(),
+                coords=[None if c is None else c[:, f:f + 1].copy() for c in frags.coords],
+                derivs=[None if d is None else d[:, f:f + 1].copy() for d in frags.derivs],
+                x=frags.x[f:f + 1], y=frags.y[f:f + 1])
+            probe.record("fragment", x=int(i[f]), y=int(j[f]), z=float(z[f]),
+                         inv_w=float(invw[f]) if np.ndim(invw) else float(invw),
+                         primitive=int(prim_id[f]), primary=sub.primary[:, 0],
+                         secondary=sub.secondary[:, 0],
+                         coords={u: frags.coords[u][:, f] for u in self.used})
+            probe.index = 0
+            try:
+                _evaluate(call.program, call.units, sub, self.api, self.precision, probe)
+            finally:
+                probe.index = None
+            probe.record("combiner_output", rgba=rgba[:, f])
+            stash[f] = probe.events
+            probe.events = saved
+        color = fb.color[:, y0:y1, :].reshape(4, -1)
+        depth = fb.depth[y0:y1, :].reshape(-1)
+        pix = (j - y0) * W + i
+        np.clip(z, 0.0, 1.0, out=z)     # window z is clamped to the depth range [0, 1]
+        rs = call.raster
+        for sel in raster.layers(pix, color.shape[1]):
+            pj = None
+            if pf:
+                ppix = (probe.y - y0) * W + probe.x
+                if sel is None:
+                    pj = pf[0]
+                    fidx = pf[0]
+                else:
+                    hit = np.flatnonzero(pix[sel] == ppix)
+                    if hit.size:
+                        pj = int(hit[0])
+                        fidx = int(sel[pj])
+                if pj is not None:
+                    probe.events.extend(stash.pop(fidx, []))
+            if sel is None:
+                merge_layer(color, depth, pix, rgba, z, rs, probe, pj)
+            else:
+                merge_layer(color, depth, pix[sel], rgba[:, sel], z[sel], rs, probe, pj)
+
+    # -- triangles ----------------------------------------------------------------------
+    def triangles(self, tris_v, prov_v, eflags):
+        """tris_v: (T, 3) vertex ids, prov_v: (T,) provoking vertex ids."""
+        call = self.call
+        rs = call.raster
+        lay = self.layout
+        pos = self.clip[tris_v]
+        attr = self.table[tris_v]
+        if rs.shade == "flat":
+            cc = lay.color_cols
+            attr[:, :, cc] = self.table[prov_v][:, None, cc]
+        pos, attr, src, edges = clipmod.clip_triangles(pos, attr, self.planes, eflags)
+        if pos.shape[0] == 0:
+            return
+        xs, ys, zs, invw = self.smap.apply(pos.reshape(-1, 4))
+        T = pos.shape[0]
+        xs, ys, zs, invw = (a.reshape(T, 3) for a in (xs, ys, zs, invw))
+        area = raster.signed_area(xs, ys)
+        if lay.back:
+            # GL two-sided lighting: back faces take the back colours (GL 1.5 §2.14.1)
+            front_cw = getattr(rs, "front_face", "cw") == "cw"
+            back = (area > 0) != front_cw
+            attr[back, :, 0:8] = attr[back, :, 8:16]
+        keep = raster.keep_after_cull(area, rs.cull)
+        if rs.fill in ("wireframe", "point"):
+            self.polygon_outline(xs, ys, zs, invw, attr, edges, keep, src)
+            return
+        self.fill(xs, ys, zs, invw, attr, src)
+
+    def fill(self, xs, ys, zs, invw, attr, src):
+        fb = self.fb
+        lay = self.layout
+        K = lay.K
+        cols = 8 + 4 * len(self.used)
+        ccols = list(range(8)) + [c for u in self.used for c in range(lay.tex[u], lay.tex[u] + 4)]
+        A = attr[:, :, ccols]                       # (T, 3, cols) the columns the combiner reads
+        first = A.reshape(-1, A.shape[2])[0]
+        varying = ~np.all(A == first[None, None, :], axis=(0, 1))
+        persp = not np.all(invw == invw.flat[0])
+        vcols = np.flatnonzero(varying)
+        pl = [zs[:, :, None]]
+        if persp:
+            pl.append(invw[:, :, None])
+            pl.append(A[:, :, vcols] * invw[:, :, None])
+        else:
+            pl.append(A[:, :, vcols])
+        vals = np.concatenate(pl, axis=2)
+        base = 2 if persp else 1
+        colpos = {int(ccols[c]): base + k for k, c in enumerate(vcols)}
+        const = {int(ccols[c]): float(first[c]) for c in np.flatnonzero(~varying)}
+        tris = raster.setup(xs, ys, vals, self.smap.c, self.smap.scissor, self.call.raster.cull)
+        if tris.count == 0:
+            return
+        gcols = []
+        for u in self.used:
+            if self.lod[u]:
+                gcols += [colpos[c] for c in range(lay.tex[u], lay.tex[u] + 4) if c in colpos]
+        if persp and gcols:
+            gcols = [1] + gcols
+        gidx = {c: k for k, c in enumerate(gcols)}
+        bh = raster.band_height(fb.width)
+        band, item = raster.bin_bands(tris, bh)
+        if band.size == 0:
+            return
+        ub, starts = np.unique(band, return_index=True)
+        ends = np.append(starts[1:], band.size)
+        for b, s, e in zip(ub.tolist(), starts.tolist(), ends.tolist()):
+            y0 = b * bh
+            y1 = min(y0 + bh, fb.height)
+            for t, i, j in raster.band_chunks(tris, item[s:e], y0, y1):
+                n = t.size
+                Vp, G = raster.interpolate(tris, t, i, j, gcols)
+                z = Vp[0]
+                if persp:
+                    w = Vp[1]
+                    rw = np.float32(1.0) / w
+                else:
+                    w = np.float32(invw.flat[0])
+                    rw = None
+
+                cache = {}
+
+                def val(col, Vp=Vp, rw=rw, n=n, cache=cache):
+                    if col in const:
+                        return np.full(n, const[col], np.float32)
+                    v = cache.get(col)
+                    if v is None:
+                        v = Vp[colpos[col]]
+                        if rw is not None:
+                            v = v * rw
+                        cache[col] = v
+                    return v
+
+                def grad_of(col, G=G, rw=rw, val=val):
+                    if col in const or G is None:
+                        return None
+                    g = G[:, gidx[colpos[col]]]
+                    if rw is None:
+                        return g
+                    # d(a/w') = (d(a w') - a d(w')) / w' with w' the 1/w plane
+                    gw = G[:, gidx[1]]
+                    a = val(col)
+                    return (g - a[None, :] * gw) * rw[None, :]
+
+                primary, secondary, coords, derivs = self.colors_and_coords(val, grad_of, n)
+                frags = FragmentInputs(primary, secondary, coords, derivs,
+                                       x=i.astype(np.int32), y=j.astype(np.int32))
+                self.shade_merge(frags, z, w, tris.src[t], y0, y1)
+
+    # -- lines and points -----------------------------------------------------------------
+    def segments(self, xs, ys, zs, invw, attr, prim_id):
+        """Screen-space segments: xs... (L, 2), attr (L, 2, K) float64."""
+        seg, i, j, t = raster.line_fragments(xs, ys, self.smap.c, self.smap.scissor)
+        if seg.size == 0:
+            return
+        ia = invw[seg, 0]
+        ib = invw[seg, 1]
+        # perspective-correct weight of the end point
+        tp = t * ib / ((1.0 - t) * ia + t * ib)
+        a0 = attr[seg, 0]
+        a1 = attr[seg, 1]
+        vals = (a0 + tp[:, None] * (a1 - a0)).T.astype(np.float32)     # (K, n)
+        z = (zs[seg, 0] + t * (zs[seg, 1] - zs[seg, 0])).astype(np.float32)
+        w = ((1.0 - t) * ia + t * ib).astype(np.float32)
+        dx = xs[:, 1] - xs[:, 0]
+        dy = ys[:, 1] - ys[:, 0]
+        xmaj = np.abs(dx) >= np.abs(dy)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            # along the major axis the coordinate changes by (a1 - a0) / major length
+            slope = (attr[:, 1] - attr[:, 0]) / np.where(xmaj, dx, dy)[:, None]
+        slope = np.nan_to_num(slope, nan=0.0, posinf=0.0, neginf=0.0)
+        sl = slope[seg].T.astype(np.float32)
+        xm = xmaj[seg]
+        zero = np.zeros(seg.size, np.float32)
+
+        def val(col):
+            return vals[col]
+
+        def grad_of(col):
+            return (np.where(xm, sl[col], zero), np.where(xm, zero, sl[col]))
+
+        self._emit_all(val, grad_of, i, j, z, w, prim_id[seg])
+
+    def points(self, xs, ys, zs, invw, attr, prim_id):
+        p, i, j = raster.point_fragments(xs, ys, self.call.raster.point_size, self.smap.c,
+                                         self.smap.scissor)
+        if p.size == 0:
+            return
+        vals = attr[p].T.astype(np.float32)
+        z = zs[p].astype(np.float32)
+        w = invw[p].astype(np.float32)
+        zero = np.zeros(p.size, np.float32)
+
+        def val(col):
+            return vals[col]
+
+        def grad_of(col):
+            return (zero, zero)
+
+        self._emit_all(val, grad_of, i, j, z, w, prim_id[p])
+
+    def _emit_all(self, val, grad_of, i, j, z, w, prim_id):
+        fb = self.fb
+        n = i.size
+        primary, secondary, coords, derivs = self.colors_and_coords(val, grad_of, n)
+        frags = FragmentInputs(primary, secondary, coords, derivs,
+                               x=i.astype(np.int32), y=j.astype(np.int32))
+        self.shade_merge(frags, z, w, prim_id, 0, fb.height)
+
+    def polygon_outline(self, xs, ys, zs, invw, attr, edges, keep, src):
+        """Wireframe / point fill of clipped, culled triangles (their flagged edges or the
+        vertices that start a flagged edge)."""
+        k = np.flatnonzero(keep)
+        if k.size == 0:
+            return
+        if self.call.raster.fill == "point":
+            t, v = np.nonzero(edges[k])
+            tt = k[t]
+            self.points(xs[tt, v], ys[tt, v], zs[tt, v], invw[tt, v], attr[tt, v], src[tt])
+            return
+        t, e = np.nonzero(edges[k])
+        tt = k[t]
+        a = e
+        b = (e + 1) % 3
+        X = np.stack([xs[tt, a], xs[tt, b]], 1)
+        Y = np.stack([ys[tt, a], ys[tt, b]], 1)
+        Z = np.stack([zs[tt, a], zs[tt, b]], 1)
+        IW = np.stack([invw[tt, a], invw[tt, b]], 1)
+        AT = np.stack([attr[tt, a], attr[tt, b]], 1)
+        self.segments(X, Y, Z, IW, AT, src[tt])
+
+
+def draw(fb, call, *, precision: str = "float32", probe=None) -> None:
+    """Rasterize one DrawCall into the Framebuffer ``fb``."""
+    if probe is not None:
+        probe.draw = call.call_no
+    V = call.vertices
+    if V.count == 0:
+        return
+    stream = np.arange(V.count) if call.indices is None else np.asarray(call.indices, np.int64).reshape(-1)
+    d = _Draw(fb, call, precision, probe)
+    rs = call.raster
+    prim = call.primitive
+    nv = V.count
+    if prim in assemble.TRIANGLE_PRIMS:
+        tris, prov, flags = assemble.triangles(prim, stream.size, rs.flat_vertex)
+        vid = stream[tris]
+        pv = stream[prov]
+        ok = ((vid >= 0) & (vid < nv)).all(axis=1) & (pv >= 0) & (pv < nv)
+        if not ok.all():                   # indices outside the vertex array draw nothing
+            vid, pv, flags = vid[ok], pv[ok], flags[ok]
+        if vid.shape[0]:
+            d.triangles(vid, pv, flags)
+    elif prim in assemble.LINE_PRIMS:
+        segs, prov = assemble.lines(prim, stream.size, rs.flat_vertex)
+        vid = stream[segs]
+        pv = stream[prov]
+        ok = ((vid >= 0) & (vid < nv)).all(axis=1)
+        vid, pv = vid[ok], pv[ok]
+        if vid.shape[0] == 0:
+            return
+        pos = d.clip[vid]
+        attr = d.table[vid]
+        if rs.shade == "flat":
+            cc = d.layout.color_cols
+            attr[:, :, cc] = d.table[pv][:, None, cc]
+        pos, attr, src = clipmod.clip_segments(pos, attr, d.planes)
+        if pos.shape[0] == 0:
+            return
+        L = pos.shape[0]
+        xs, ys, zs, invw = (a.reshape(L, 2) for a in d.smap.apply(pos.reshape(-1, 4)))
+        d.segments(xs, ys, zs, invw, attr, src)
+    elif prim == "points":
+        vid = stream[(stream >= 0) & (stream < nv)]
+        pos = d.clip[vid]
+        ok = clipmod.inside_points(pos, d.planes)
+        vid = vid[ok]
+        if vid.size == 0:
+            return
+        xs, ys, zs, invw = d.smap.apply(d.clip[vid])
+        d.points(xs, ys, zs, invw, d.table[vid], np.flatnonzero(ok))
+    else:
+        raise ValueError(f"unknown primitive {prim!r}")
