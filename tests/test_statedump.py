@@ -51,7 +51,7 @@ def test_d3d_text():
                     state=d3d_state(), program=["stage 0: rgb   = clamp(tex0.rgb * diffuse.rgb)"],
                     raster=["blend: out = src * src.a + dst * 0"])
     text = statedump.format_snapshot(snap)
-    assert text.splitlines()[0] == "=== draw #0: call 42 DrawIndexedPrimitive at emboss.trace:40:1 (frame 0) ==="
+    assert text.splitlines()[0] == "=== call 42: DrawIndexedPrimitive at emboss.trace:40:1 (draw 0, frame 0) ==="
     assert "  stage 0: rgb   = clamp(tex0.rgb * diffuse.rgb)" in text
     assert "api: d3d" in text
     assert "  stage 1:" in text and "    D3DTSS_ALPHAOP       = D3DTOP_ADDSIGNED" in text

@@ -230,9 +230,11 @@ def format_state(state: dict, all_stages: bool = False) -> list:
 
 
 def format_snapshot(s: Snapshot, all_stages: bool = False) -> str:
+    # Draws are named by their call number everywhere ("draw #42" in probe); the
+    # position among the trace's draws is what diff-state pairs by.
     where = f" at {s.span}" if s.span else ""
-    kind = f"draw #{s.draw}" if s.draw is not None else "call"
-    lines = [f"=== {kind}: call {s.call} {s.name}{where} (frame {s.frame}) ==="]
+    kind = f"draw {s.draw}, " if s.draw is not None else ""
+    lines = [f"=== call {s.call}: {s.name}{where} ({kind}frame {s.frame}) ==="]
     if s.program:
         lines.append("combiner:")
         lines.extend("  " + x for x in s.program)
