@@ -242,7 +242,7 @@ def evaluate(program: CombinerProgram, units: list, frags, *, api: str,
     for i, st in enumerate(program.stages):
         if st.kind == "bump":
             if rec:
-                probe.record("stage", stage=i, origin=st.origin, kind=st.kind, rgb_args=[],
+                probe.record("stage", stage=i, origin=st.origin, stage_kind=st.kind, rgb_args=[],
                              alpha_args=[], rgb=_at(prev[0:3], pidx, 3),
                              alpha=_at(prev[3], pidx, 1))
             continue
@@ -278,7 +278,7 @@ def evaluate(program: CombinerProgram, units: list, frags, *, api: str,
         res = quant(res)
         if rec:
             aw = 3 if st.alpha.op is Op.DOT3 else 1
-            probe.record("stage", stage=i, origin=st.origin, kind=st.kind,
+            probe.record("stage", stage=i, origin=st.origin, stage_kind=st.kind,
                          rgb_args=[_at(a, pidx, 3) for a in rgb_args],
                          alpha_args=[_at(a, pidx, aw) for a in alpha_args],
                          rgb=_at(res[0:3], pidx, 3), alpha=_at(res[3], pidx, 1))
@@ -293,7 +293,7 @@ def evaluate(program: CombinerProgram, units: list, frags, *, api: str,
         prev = quant(out)
         if rec:
             probe.record("stage", stage=len(program.stages), origin="specular add",
-                         kind="specular_add", rgb_args=[_at(secondary[0:3], pidx, 3)],
+                         stage_kind="specular_add", rgb_args=[_at(secondary[0:3], pidx, 3)],
                          alpha_args=[], rgb=_at(prev[0:3], pidx, 3), alpha=_at(prev[3], pidx, 1))
     if prev is primary:
         prev = primary.copy()

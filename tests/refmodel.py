@@ -1,0 +1,392 @@
+"""An independent scalar reference model of the D3D6/7 texture stages and the GL 1.x texture
+environment, written straight from the formulas (semantics.md §1.3, §2, §3, §4; GL 1.5
+tables 3.22-3.27; the extension specs), one fragment at a time with Python floats -- in the
+spirit of glean's ``ComputeTexCombine``. It deliberately shares no code with
+``tracevm.combiner`` (the thing it checks) and spells enum values as numbers.
+
+Texels are given already sampled (RGBA tuples in the texture's channel layout); a bump
+stage's perturbation therefore has to be applied by the caller when choosing the next
+stage's texel, but the luminance factor is modelled here.
+"""
+from __future__ import annotations
+
+# ----------------------------------------------------------------- helpers
+
+
+def clamp(x):
+    return 0.0 if x < 0.0 else 1.0 if x > 1.0 else x
+
+
+def q8(x):
+    """Round to k/255, half up (the same rule tracevm documents for unorm8), with the same
+    1e-3 LSB margin for exact halves."""
+    import math
+    return math.floor(clamp(x) * 255.0 + 0.501) / 255.0
+
+
+def _ident(x):
+    return x
+
+
+def d3dcolor(c):
+    """0xAARRGGBB -> (r, g, b, a) floats."""
+    return (((c >> 16) & 255) / 255.0, ((c >> 8) & 255) / 255.0, (c & 255) / 255.0,
+            ((c >> 24) & 255) / 255.0)
+
+
+# ----------------------------------------------------------------- Direct3D
+
+# D3DTOP values (semantics.md §1.3)
+DISABLE, SELECTARG1, SELECTARG2, MODULATE, MODULATE2X, MODULATE4X, ADD, ADDSIGNED, \
+    ADDSIGNED2X, SUBTRACT, ADDSMOOTH, BLENDDIFFUSEALPHA, BLENDTEXTUREALPHA, BLENDFACTORALPHA, \
+    BLENDTEXTUREALPHAPM, BLENDCURRENTALPHA, PREMODULATE, MODULATEALPHA_ADDCOLOR, \
+    MODULATECOLOR_ADDALPHA, MODULATEINVALPHA_ADDCOLOR, MODULATEINVCOLOR_ADDALPHA, BUMPENVMAP, \
+    BUMPENVMAPLUMINANCE, DOTPRODUCT3 = range(1, 25)
+# D3DTA values (semantics.md §1.2)
+TA_DIFFUSE, TA_CURRENT, TA_TEXTURE, TA_TFACTOR, TA_SPECULAR = 0, 1, 2, 3, 4
+TA_COMPLEMENT, TA_ALPHAREPLICATE = 0x10, 0x20
+
+
+def _d3d_arg(sel, diffuse, current, texel, tfactor, specular):
+    base = {TA_DIFFUSE: diffuse, TA_CURRENT: current, TA_TEXTURE: texel,
+            TA_TFACTOR: tfactor, TA_SPECULAR: specular}.get(sel & 0xF, (0.0, 0.0, 0.0, 0.0))
+    v = list(base)
+    if sel & TA_COMPLEMENT:
+        v = [1.0 - x for x in v]
+    if sel & TA_ALPHAREPLICATE:
+        v = [v[3]] * 4
+    return v
+
+
+def d3d_op(op, x1, x2, a1, blend):
+    """One channel of D3DTOP ``op``: x1, x2 the channel of Arg1/Arg2, a1 = Arg1's alpha,
+    blend = the op's raw blend alpha (12-16). Returns the clamped result."""
+    if op == SELECTARG1 or op == PREMODULATE:
+        return clamp(x1)
+    if op == SELECTARG2:
+        return clamp(x2)
+    if op == MODULATE:
+        return clamp(x1 * x2)
+    if op == MODULATE2X:
+        return clamp(2.0 * x1 * x2)
+    if op == MODULATE4X:
+        return clamp(4.0 * x1 * x2)
+    if op == ADD:
+        return clamp(x1 + x2)
+    if op == ADDSIGNED:
+        return clamp(x1 + x2 - 0.5)
+    if op == ADDSIGNED2X:
+        return clamp(2.0 * (x1 + x2 - 0.5))
+    if op == SUBTRACT:
+        return clamp(x1 - x2)
+    if op == ADDSMOOTH:
+        return clamp(x1 + x2 - x1 * x2)
+    if op in (BLENDDIFFUSEALPHA, BLENDTEXTUREALPHA, BLENDFACTORALPHA, BLENDCURRENTALPHA):
+        return clamp(x1 * blend + x2 * (1.0 - blend))
+    if op == BLENDTEXTUREALPHAPM:
+        return clamp(x1 + x2 * (1.0 - blend))
+    if op == MODULATEALPHA_ADDCOLOR:
+        return clamp(x1 + a1 * x2)
+    if op == MODULATECOLOR_ADDALPHA:
+        return clamp(x1 * x2 + a1)
+    if op == MODULATEINVALPHA_ADDCOLOR:
+        return clamp(x1 + (1.0 - a1) * x2)
+    if op == MODULATEINVCOLOR_ADDALPHA:
+        return clamp((1.0 - x1) * x2 + a1)
+    raise ValueError(op)
+
+
+def _dot3(v1, v2):
+    return clamp(4.0 * sum((v1[c] - 0.5) * (v2[c] - 0.5) for c in range(3)))
+
+
+def _invalid(op, arg1, arg2, bound):
+    """Wine is_invalid_op, restated: no texture and a used argument selects TEXTURE."""
+    if bound:
+        return False
+    if (arg1 & 0xF) == TA_TEXTURE and op != SELECTARG2:
+        return True
+    if (arg2 & 0xF) == TA_TEXTURE and op != SELECTARG1:
+        return True
+    return False
+
+
+def ref_d3d(stage_states, texels_per_stage, diffuse, specular, tfactor, *,
+            specular_enable=False, quantize=False):
+    """Final (r, g, b, a) of the D3D cascade for one fragment.
+
+    stage_states: list of dicts keyed by D3DTSS names (missing keys: DX6 defaults).
+    texels_per_stage: list, per stage an RGBA tuple or None (no texture bound).
+    diffuse, specular: RGBA tuples. tfactor: 0xAARRGGBB int.
+    """
+    Q = q8 if quantize else _ident
+    diffuse = tuple(Q(x) for x in diffuse)
+    specular = tuple(Q(x) for x in specular)
+    tf = tuple(Q(x) for x in d3dcolor(tfactor))
+    texels = [None if t is None else tuple(t) for t in texels_per_stage] + [None] * 8
+    current = diffuse
+    lum_next = None      # L' for the next stage's texel (BUMPENVMAPLUMINANCE)
+    premod_next = None   # texel that multiplies the next stage's texel (PREMODULATE)
+    for i in range(8):
+        ss = stage_states[i] if i < len(stage_states) else {}
+        cop = ss.get("D3DTSS_COLOROP", MODULATE if i == 0 else DISABLE)
+        if cop == DISABLE:
+            break
+        c1 = ss.get("D3DTSS_COLORARG1", TA_TEXTURE)
+        c2 = ss.get("D3DTSS_COLORARG2", TA_CURRENT)
+        aop = ss.get("D3DTSS_ALPHAOP", SELECTARG1 if i == 0 else DISABLE)
+        a1s = ss.get("D3DTSS_ALPHAARG1", TA_TEXTURE)
+        a2s = ss.get("D3DTSS_ALPHAARG2", TA_CURRENT)
+        bound = texels[i] is not None
+        tex = texels[i] if bound else (1.0, 1.0, 1.0, 1.0)  # DX7 docs: missing texture reads 1
+        if lum_next is not None and bound:
+            tex = tuple(x * lum_next for x in tex)
+        if premod_next is not None and bound:
+            tex = tuple(x * y for x, y in zip(tex, premod_next))
+        tex = tuple(Q(clamp(x)) for x in tex)
+        lum_next = premod_next = None
+
+        if cop in (BUMPENVMAP, BUMPENVMAPLUMINANCE):
+            if bound and cop == BUMPENVMAPLUMINANCE:
+                L = texels[i][2]
+                lum_next = clamp(L * ss.get("D3DTSS_BUMPENVLSCALE", 0.0)
+                                 + ss.get("D3DTSS_BUMPENVLOFFSET", 0.0))
+            continue  # the bump stage passes CURRENT through (both groups)
+
+        if _invalid(cop, c1, c2, bound):
+            cop, c1 = SELECTARG1, TA_CURRENT
+        if cop == DOTPRODUCT3:
+            aop, a1s, a2s = DOTPRODUCT3, c1, c2
+        if aop != DISABLE and _invalid(aop, a1s, a2s, bound):
+            aop, a1s = SELECTARG1, TA_CURRENT
+
+        def arg(sel):
+            return _d3d_arg(sel, diffuse, current, tex, tf, specular)
+
+        def blend_alpha(op):
+            return {BLENDDIFFUSEALPHA: diffuse[3], BLENDTEXTUREALPHA: tex[3],
+                    BLENDFACTORALPHA: tf[3], BLENDCURRENTALPHA: current[3],
+                    BLENDTEXTUREALPHAPM: tex[3]}.get(op, 0.0)
+
+        v1, v2 = arg(c1), arg(c2)
+        if cop == DOTPRODUCT3:
+            d = _dot3(v1, v2)
+            out = [d, d, d, d]
+        else:
+            out = [d3d_op(cop, v1[c], v2[c], v1[3], blend_alpha(cop)) for c in range(3)]
+            if aop == DISABLE:
+                out.append(current[3])
+            elif aop == DOTPRODUCT3:
+                out.append(_dot3(arg(a1s), arg(a2s)))
+            elif aop in (BUMPENVMAP, BUMPENVMAPLUMINANCE):
+                out.append(current[3])
+            else:
+                w1, w2 = arg(a1s), arg(a2s)
+                out.append(d3d_op(aop, w1[3], w2[3], w1[3], blend_alpha(aop)))
+        if PREMODULATE in (cop, aop) and bound and texels[i + 1] is not None:
+            premod_next = tex
+        current = tuple(Q(x) for x in out)
+    if specular_enable:
+        current = tuple(Q(clamp(current[c] + specular[c])) for c in range(3)) + (current[3],)
+    return current
+
+
+# ----------------------------------------------------------------- OpenGL
+
+GL_REPLACE, GL_MODULATE, GL_DECAL, GL_BLEND, GL_ADD = 0x1E01, 0x2100, 0x2101, 0x0BE2, 0x0104
+GL_COMBINE, GL_COMBINE4_NV = 0x8570, 0x8503
+GL_ADD_SIGNED, GL_INTERPOLATE, GL_SUBTRACT = 0x8574, 0x8575, 0x84E7
+GL_DOT3_RGB, GL_DOT3_RGBA, GL_DOT3_RGB_EXT, GL_DOT3_RGBA_EXT = 0x86AE, 0x86AF, 0x8740, 0x8741
+GL_MODULATE_ADD_ATI, GL_MODULATE_SIGNED_ADD_ATI, GL_MODULATE_SUBTRACT_ATI = 0x8744, 0x8745, 0x8746
+GL_BUMP_ENVMAP_ATI = 0x877B
+GL_TEXTURE, GL_CONSTANT, GL_PRIMARY_COLOR, GL_PREVIOUS = 0x1702, 0x8576, 0x8577, 0x8578
+GL_ZERO, GL_ONE, GL_TEXTURE0 = 0, 1, 0x84C0
+GL_SRC_COLOR, GL_ONE_MINUS_SRC_COLOR, GL_SRC_ALPHA, GL_ONE_MINUS_SRC_ALPHA = 0x300, 0x301, 0x302, 0x303
+
+_GL_DEFAULTS = {
+    "GL_TEXTURE_ENV_MODE": GL_MODULATE, "GL_COMBINE_RGB": GL_MODULATE, "GL_COMBINE_ALPHA": GL_MODULATE,
+    "GL_SOURCE0_RGB": GL_TEXTURE, "GL_SOURCE1_RGB": GL_PREVIOUS, "GL_SOURCE2_RGB": GL_CONSTANT,
+    "GL_SOURCE3_RGB_NV": GL_ZERO,
+    "GL_SOURCE0_ALPHA": GL_TEXTURE, "GL_SOURCE1_ALPHA": GL_PREVIOUS, "GL_SOURCE2_ALPHA": GL_CONSTANT,
+    "GL_SOURCE3_ALPHA_NV": GL_ZERO,
+    "GL_OPERAND0_RGB": GL_SRC_COLOR, "GL_OPERAND1_RGB": GL_SRC_COLOR, "GL_OPERAND2_RGB": GL_SRC_ALPHA,
+    "GL_OPERAND3_RGB_NV": GL_ONE_MINUS_SRC_COLOR,
+    "GL_OPERAND0_ALPHA": GL_SRC_ALPHA, "GL_OPERAND1_ALPHA": GL_SRC_ALPHA, "GL_OPERAND2_ALPHA": GL_SRC_ALPHA,
+    "GL_OPERAND3_ALPHA_NV": GL_ONE_MINUS_SRC_ALPHA,
+    "GL_RGB_SCALE": 1.0, "GL_ALPHA_SCALE": 1.0, "GL_TEXTURE_ENV_COLOR": (0.0, 0.0, 0.0, 0.0),
+}
+
+
+def gl_legacy(mode, fmt, Cf, Af, Cs, As, Cc, Ac):
+    """GL 1.5 tables 3.22/3.23 (+ ARB_texture_env_add) for one unit, written per base
+    format exactly as the tables read. Cf/Cs/Cc are RGB lists. Returns (C, A)."""
+    cl = clamp
+    if fmt == "alpha":
+        if mode == GL_REPLACE:
+            return Cf, As
+        if mode == GL_DECAL:
+            return Cf, Af  # undefined; pass through (Mesa)
+        return Cf, Af * As  # MODULATE, BLEND, ADD
+    if fmt == "luminance" or fmt == "rgb":
+        if mode == GL_REPLACE:
+            return Cs, Af
+        if mode == GL_MODULATE:
+            return [Cf[c] * Cs[c] for c in range(3)], Af
+        if mode == GL_DECAL:
+            return (Cs, Af) if fmt == "rgb" else (Cf, Af)
+        if mode == GL_BLEND:
+            return [Cf[c] * (1 - Cs[c]) + Cc[c] * Cs[c] for c in range(3)], Af
+        if mode == GL_ADD:
+            return [cl(Cf[c] + Cs[c]) for c in range(3)], Af
+    if fmt in ("luminance_alpha", "rgba"):
+        if mode == GL_REPLACE:
+            return Cs, As
+        if mode == GL_MODULATE:
+            return [Cf[c] * Cs[c] for c in range(3)], Af * As
+        if mode == GL_DECAL:
+            if fmt == "rgba":
+                return [Cf[c] * (1 - As) + Cs[c] * As for c in range(3)], Af
+            return Cf, Af
+        if mode == GL_BLEND:
+            return [Cf[c] * (1 - Cs[c]) + Cc[c] * Cs[c] for c in range(3)], Af * As
+        if mode == GL_ADD:
+            return [cl(Cf[c] + Cs[c]) for c in range(3)], Af * As
+    if fmt == "intensity":
+        if mode == GL_REPLACE:
+            return Cs, As
+        if mode == GL_MODULATE:
+            return [Cf[c] * Cs[c] for c in range(3)], Af * As
+        if mode == GL_DECAL:
+            return Cf, Af
+        if mode == GL_BLEND:
+            return [Cf[c] * (1 - Cs[c]) + Cc[c] * Cs[c] for c in range(3)], Af * (1 - As) + Ac * As
+        if mode == GL_ADD:
+            return [cl(Cf[c] + Cs[c]) for c in range(3)], cl(Af + As)
+    raise ValueError((mode, fmt))
+
+
+def gl_func(func, a, four=False):
+    """A combine function on per-channel args a[0..3] (floats), unscaled, unclamped."""
+    if four and func == GL_ADD:
+        return a[0] * a[1] + a[2] * a[3]
+    if four and func == GL_ADD_SIGNED:
+        return a[0] * a[1] + a[2] * a[3] - 0.5
+    if func == GL_REPLACE:
+        return a[0]
+    if func == GL_MODULATE:
+        return a[0] * a[1]
+    if func == GL_ADD:
+        return a[0] + a[1]
+    if func == GL_ADD_SIGNED:
+        return a[0] + a[1] - 0.5
+    if func == GL_INTERPOLATE:
+        return a[0] * a[2] + a[1] * (1 - a[2])
+    if func == GL_SUBTRACT:
+        return a[0] - a[1]
+    if func == GL_MODULATE_ADD_ATI:
+        return a[0] * a[2] + a[1]
+    if func == GL_MODULATE_SIGNED_ADD_ATI:
+        return a[0] * a[2] + a[1] - 0.5
+    if func == GL_MODULATE_SUBTRACT_ATI:
+        return a[0] * a[2] - a[1]
+    raise ValueError(hex(func))
+
+
+class _PassThrough(Exception):
+    pass
+
+
+def ref_gl(units, texels_per_unit, base_formats, primary, *, secondary=(0.0, 0.0, 0.0, 0.0),
+           color_sum=False, quantize=False):
+    """Final (r, g, b, a) of the GL texture environment chain for one fragment.
+
+    units: list of texenv dicts (pname name -> value; missing: initial state).
+    texels_per_unit: RGBA tuples (as stored: e.g. luminance (L, L, L, 1)).
+    base_formats: per unit the base format string, or None when the unit is disabled.
+    """
+    Q = q8 if quantize else _ident
+    primary = tuple(Q(x) for x in primary)
+    secondary = tuple(Q(x) for x in secondary)
+    fmts = list(base_formats) + [None] * 8
+
+    def texel(k):
+        t = texels_per_unit[k]
+        if fmts[k] in ("dudv", "dudvl"):
+            return (0.0, 0.0, 0.0, 1.0)  # ATI_envmap_bumpmap table 3.23
+        return tuple(Q(clamp(x)) for x in t)
+
+    prev = primary
+    for u in range(8):
+        if fmts[u] is None:
+            continue
+        env = dict(_GL_DEFAULTS)
+        env.update({k: v for k, v in (units[u] if u < len(units) else {}).items() if v is not None})
+        Cc = [Q(clamp(x)) for x in env["GL_TEXTURE_ENV_COLOR"]]
+        mode = env["GL_TEXTURE_ENV_MODE"]
+        t = texel(u)
+        if mode not in (GL_COMBINE, GL_COMBINE4_NV):
+            fmt = "rgb" if fmts[u] in ("dudv", "dudvl") else fmts[u]
+            C, A = gl_legacy(mode, fmt, list(prev[:3]), prev[3], list(t[:3]), t[3], Cc[:3], Cc[3])
+            prev = tuple(Q(clamp(x)) for x in list(C) + [A])
+            continue
+        four = mode == GL_COMBINE4_NV
+        crgb, calpha = env["GL_COMBINE_RGB"], env["GL_COMBINE_ALPHA"]
+        if crgb == GL_BUMP_ENVMAP_ATI and not four:
+            continue  # the bump unit returns PREVIOUS (Mesa)
+
+        def source(i, group):
+            sfx = "_NV" if i == 3 else ""
+            s = env[f"GL_SOURCE{i}_{group}{sfx}"]
+            o = env[f"GL_OPERAND{i}_{group}{sfx}"]
+            if s == GL_TEXTURE:
+                v = t
+            elif GL_TEXTURE0 <= s < GL_TEXTURE0 + 8:
+                if fmts[s - GL_TEXTURE0] is None:
+                    raise _PassThrough()
+                v = texel(s - GL_TEXTURE0)
+            else:
+                v = {GL_CONSTANT: tuple(Cc), GL_PRIMARY_COLOR: primary, GL_PREVIOUS: prev,
+                     GL_ZERO: (0.0,) * 4, GL_ONE: (1.0,) * 4}[s]
+            if o in (GL_SRC_ALPHA, GL_ONE_MINUS_SRC_ALPHA):
+                v = (v[3],) * 4
+            if o in (GL_ONE_MINUS_SRC_COLOR, GL_ONE_MINUS_SRC_ALPHA):
+                v = tuple(1 - x for x in v)
+            return v
+
+        nargs = 4 if four else 3
+        try:
+            if crgb in (GL_DOT3_RGB, GL_DOT3_RGBA, GL_DOT3_RGB_EXT, GL_DOT3_RGBA_EXT):
+                s0, s1 = source(0, "RGB"), source(1, "RGB")
+                d = 4 * sum((s0[c] - 0.5) * (s1[c] - 0.5) for c in range(3))
+                ext = crgb in (GL_DOT3_RGB_EXT, GL_DOT3_RGBA_EXT)
+                rgb = [clamp(d * (1.0 if ext else env["GL_RGB_SCALE"]))] * 3
+                if crgb == GL_DOT3_RGBA:
+                    a = clamp(d * env["GL_ALPHA_SCALE"])
+                elif crgb == GL_DOT3_RGBA_EXT:
+                    a = clamp(d)
+                else:
+                    al = [source(i, "ALPHA")[3] if _needed(calpha, i, four) else 0.0
+                          for i in range(nargs)]
+                    a = clamp(gl_func(calpha, al + [0.0], four) * env["GL_ALPHA_SCALE"])
+            else:
+                srcs = [source(i, "RGB") if _needed(crgb, i, four) else (0.0,) * 4 for i in range(nargs)]
+                rgb = [clamp(gl_func(crgb, [s[c] for s in srcs] + [0.0], four) * env["GL_RGB_SCALE"])
+                       for c in range(3)]
+                al = [source(i, "ALPHA")[3] if _needed(calpha, i, four) else 0.0 for i in range(nargs)]
+                a = clamp(gl_func(calpha, al + [0.0], four) * env["GL_ALPHA_SCALE"])
+        except _PassThrough:
+            continue
+        prev = tuple(Q(x) for x in rgb + [a])
+    if color_sum:
+        prev = tuple(Q(clamp(prev[c] + secondary[c])) for c in range(3)) + (prev[3],)
+    return prev
+
+
+def _needed(func, i, four):
+    """Does combine function ``func`` read argument ``i``?"""
+    if four and func in (GL_ADD, GL_ADD_SIGNED):
+        return i < 4
+    n = {GL_REPLACE: 1, GL_MODULATE: 2, GL_ADD: 2, GL_ADD_SIGNED: 2, GL_SUBTRACT: 2,
+         GL_INTERPOLATE: 3, GL_MODULATE_ADD_ATI: 3, GL_MODULATE_SIGNED_ADD_ATI: 3,
+         GL_MODULATE_SUBTRACT_ATI: 3}.get(func, 2)
+    return i < n
