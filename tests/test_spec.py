@@ -6,7 +6,7 @@ import pytest
 from tracevm.spec import d3d, enums, gl
 from tracevm.spec.enums import CONSTANTS, flag_names, name_of, value_of
 from tracevm.spec.types import (
-    Any_, Array, Bool, Color, Enum, Flags, Float, FloatBits, Function, Int, Param,
+    Array, Bool, Color, Enum, Flags, Float, FloatBits, Function, Int, Param,
     Polymorphic, Ref, StateDef, Type,
 )
 
@@ -260,6 +260,11 @@ def test_registering_a_name_twice_with_another_value_fails():
     assert value_of("D3DTOP_MODULATE") == 4
 
 
+def test_masks():
+    assert enums.is_mask("D3DTA_SELECTMASK") and enums.is_mask("D3DFVF_TEXCOUNT_SHIFT")
+    assert enums.is_mask("D3DFVF_VERTEX") and not enums.is_mask("D3DFVF_XYZ")
+
+
 def test_family_of():
     assert enums.family_of("D3DTA_TEXTURE") == "D3DTA"
     assert enums.family_of("GL_SOURCE0_RGB_EXT") == "GLenum"
@@ -292,6 +297,8 @@ def test_family_of():
     ("DDFLIP", 0x02000001, "DDFLIP_WAIT | DDFLIP_INTERVAL2"),
     ("GLbitfield", 0x4100, "GL_DEPTH_BUFFER_BIT | GL_COLOR_BUFFER_BIT"),
     ("GLbitfield", 0x4001, "GL_COLOR_BUFFER_BIT | 0x1"),
+    ("D3DTOP", 4, "D3DTOP_MODULATE"),
+    ("D3DDP", 0x11, "D3DDP_WAIT | D3DDP_DONOTLIGHT"),
 ])
 def test_flag_names(family, value, text):
     assert flag_names(family, value) == text

@@ -33,7 +33,7 @@ def family_values(family: str) -> frozenset:
     out = set()
     for n in enums.names_in(family):
         c = enums.CONSTANTS[n]
-        if not c.is_flag and n not in enums._MASK_NAMES:
+        if not c.is_flag and not enums.is_mask(n):
             out.add(c.value)
     return frozenset(out)
 

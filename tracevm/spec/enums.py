@@ -22,7 +22,7 @@ from .types import Constant
 
 __all__ = [
     "CONSTANTS", "name_of", "value_of", "family_of", "names_in", "flag_names",
-    "constant", "families", "aliases_of",
+    "constant", "families", "aliases_of", "is_mask",
 ]
 
 #: every spelling -> Constant
@@ -577,6 +577,12 @@ def name_of(family: str, value, prefer: Optional[Iterable[str]] = None) -> Optio
     return _CANON.get((family, value))
 
 
+def is_mask(name: str) -> bool:
+    """True for masks, shift counts and composites (``D3DTA_SELECTMASK``,
+    ``D3DFVF_TEXCOUNT_SHIFT``, ``D3DFVF_VERTEX``), which no decomposition uses."""
+    return name in _MASK_NAMES
+
+
 def _field_name(family: str, mask: int, v: int) -> Optional[str]:
     for n in _ALIASES.get((family, v), ()):
         c = CONSTANTS[n]
@@ -591,6 +597,11 @@ def flag_names(family: str, value: int) -> str:
     a value with no bits is the family's zero name, or ``"0"``."""
     value = int(value)
     layout = _LAYOUT.get(family, {})
+    if not layout:
+        # a plain enum value in a family without fields (flag_names("D3DTOP", 4))
+        n = _CANON.get((family, value))
+        if n is not None and n not in _MASK_NAMES and not CONSTANTS[n].is_flag:
+            return n
     parts: list[tuple] = []   # (value, name), printed in ascending value order
     rest = value
     if value == 0:
