@@ -1,0 +1,222 @@
+"""texture.sample: hand-computed texels for the filters, addressing modes, LOD and mips."""
+import numpy as np
+import pytest
+
+from tracevm.pipeline.drawcall import TextureUnit
+from tracevm.texture.sample import sample
+from tracevm.texture.texture import Texture
+
+
+def grid_texture(w=4, h=2, fmt="rgba"):
+    """Texel (i, j) has R = i / 10, G = j / 10, B = (i + w*j) / 100, A = 1."""
+    lv = np.zeros((4, 1, h, w), np.float32)
+    for j in range(h):
+        for i in range(w):
+            lv[:, 0, j, i] = (i / 10, j / 10, (i + w * j) / 100, 1.0)
+    return Texture(levels=[lv], base_format=fmt)
+
+
+def texel(i, j, w=4):
+    return np.array([i / 10, j / 10, (i + w * j) / 100, 1.0], np.float32)
+
+
+def coords(*st):
+    c = np.zeros((3, len(st)), np.float32)
+    for k, p in enumerate(st):
+        c[:len(p), k] = p
+    return c
+
+
+def run(unit, *st, derivs=None, api="gl"):
+    return sample(unit, coords(*st), derivs, api=api)
+
+
+def test_nearest_picks_texel_containing_the_coordinate():
+    u = TextureUnit(texture=grid_texture())
+    # texel i covers [i, i+1) in u = s*4; row 0 is t = 0 (v = t*2)
+    out = run(u, (0.0, 0.0), (0.26, 0.0), (0.74, 0.51), (0.999, 0.99))
+    np.testing.assert_allclose(out.T, [texel(0, 0), texel(1, 0), texel(2, 1), texel(3, 1)], atol=1e-6)
+
+
+def test_bilinear_hand_computed():
+    u = TextureUnit(texture=grid_texture(), mag_filter="linear", min_filter="linear")
+    # s = 0.3 -> u - 0.5 = 0.7: texels 0/1, a = 0.7; t = 0.5 -> v - 0.5 = 0.5: rows 0/1, b = 0.5
+    out = run(u, (0.3, 0.5))[:, 0]
+    exp = (0.3 * 0.5 * texel(0, 0) + 0.7 * 0.5 * texel(1, 0)
+           + 0.3 * 0.5 * texel(0, 1) + 0.7 * 0.5 * texel(1, 1))
+    np.testing.assert_allclose(out, exp, atol=1e-6)
+    # exactly on a texel centre: that texel alone
+    np.testing.assert_allclose(run(u, (0.625, 0.25))[:, 0], texel(2, 0), atol=1e-6)
+
+
+@pytest.mark.parametrize("mode,s,expect_i", [
+    ("wrap", 1.1, 0), ("wrap", -0.1, 3), ("mirror", 1.1, 3), ("mirror", -0.1, 0),
+    ("mirror", 1.9, 0), ("clamp_to_edge", 1.3, 3), ("clamp_to_edge", -0.2, 0),
+    ("clamp", 1.0, 3), ("clamp", 1.3, 3), ("clamp", -0.5, 0),
+])
+def test_addressing_nearest(mode, s, expect_i):
+    u = TextureUnit(texture=grid_texture(), address=(mode, "clamp_to_edge", "wrap"))
+    np.testing.assert_allclose(run(u, (s, 0.0))[:, 0], texel(expect_i, 0), atol=1e-6)
+
+
+def test_addressing_border_nearest_and_linear():
+    border = (0.9, 0.8, 0.7, 0.6)
+    u = TextureUnit(texture=grid_texture(), address=("border", "border", "wrap"), border_color=border)
+    np.testing.assert_allclose(run(u, (1.3, 0.2))[:, 0], border, atol=1e-6)
+    np.testing.assert_allclose(run(u, (0.1, 0.2))[:, 0], texel(0, 0), atol=1e-6)
+    ul = TextureUnit(texture=grid_texture(), address=("border", "clamp_to_edge", "wrap"),
+                     border_color=border, mag_filter="linear")
+    # s = 0: u - 0.5 = -0.5 -> texel -1 (border) and texel 0, half each; t on row 0's centre
+    np.testing.assert_allclose(run(ul, (0.0, 0.25))[:, 0], 0.5 * np.array(border) + 0.5 * texel(0, 0),
+                               atol=1e-6)
+
+
+def test_addressing_linear_wrap_mirror_edge():
+    lin = dict(mag_filter="linear", min_filter="linear")
+    t = grid_texture()
+    u = TextureUnit(texture=t, address=("wrap", "clamp_to_edge", "wrap"), **lin)
+    np.testing.assert_allclose(run(u, (0.0, 0.25))[:, 0], 0.5 * (texel(3, 0) + texel(0, 0)), atol=1e-6)
+    u = TextureUnit(texture=t, address=("mirror", "clamp_to_edge", "wrap"), **lin)
+    np.testing.assert_allclose(run(u, (0.0, 0.25))[:, 0], texel(0, 0), atol=1e-6)
+    # s = 1.3 in the mirrored period: u - 0.5 = 4.7 -> texels 4, 5 = mirrored 3, 2, a = 0.7
+    np.testing.assert_allclose(run(u, (1.3, 0.25))[:, 0], 0.3 * texel(3, 0) + 0.7 * texel(2, 0), atol=1e-6)
+    u = TextureUnit(texture=t, address=("clamp_to_edge", "clamp_to_edge", "wrap"), **lin)
+    np.testing.assert_allclose(run(u, (1.0, 0.25))[:, 0], texel(3, 0), atol=1e-6)
+
+
+def test_gl_clamp_blends_border_at_edges():
+    # GL_CLAMP + LINEAR: s clamped to [0, 1], the 2x2 footprint straddles the edge and the
+    # border colour blends in (GL 1.5 §3.8.7).
+    border = (1.0, 1.0, 1.0, 1.0)
+    u = TextureUnit(texture=grid_texture(), address=("clamp", "clamp", "wrap"), border_color=border,
+                    mag_filter="linear")
+    out = run(u, (-0.7, 0.25), (1.0, 0.25), (0.0, 0.0))
+    np.testing.assert_allclose(out[:, 0], 0.5 * np.array(border) + 0.5 * texel(0, 0), atol=1e-6)
+    np.testing.assert_allclose(out[:, 1], 0.5 * np.array(border) + 0.5 * texel(3, 0), atol=1e-6)
+    np.testing.assert_allclose(out[:, 2], 0.75 * np.array(border) + 0.25 * texel(0, 0), atol=1e-6)
+    # border of a luminance texture reads (R, R, R, 1) in GL (GL 1.5 §3.8.8, table 3.15)
+    lum = grid_texture(fmt="luminance")
+    u = TextureUnit(texture=lum, address=("border", "border", "wrap"), border_color=(0.3, 0.6, 0.9, 0.2))
+    np.testing.assert_allclose(run(u, (2.0, 0.0))[:, 0], (0.3, 0.3, 0.3, 1.0), atol=1e-6)
+    np.testing.assert_allclose(run(u, (2.0, 0.0), api="d3d")[:, 0], (0.3, 0.6, 0.9, 0.2), atol=1e-6)
+
+
+def mip_texture(size=8, target="2d"):
+    """Every level l is a constant (l / 10, ...)."""
+    levels, s, l = [], size, 0
+    while True:
+        d = s if target == "3d" else 1
+        lv = np.zeros((4, d, s, s), np.float32)
+        lv[0] = l / 10
+        lv[3] = 1
+        levels.append(lv)
+        if s == 1:
+            break
+        s //= 2
+        l += 1
+    return Texture(levels=levels, base_format="rgba", target=target)
+
+
+def derivs_for(rho_texels, size=8, n=1):
+    d = np.zeros((6, n), np.float32)
+    d[0] = rho_texels / size   # ds/dx in texture units
+    d[4] = rho_texels / size   # dt/dy
+    return d
+
+
+@pytest.mark.parametrize("lam,level", [(-1.0, 0), (0.0, 0), (0.4, 0), (1.0, 1), (1.4, 1), (1.6, 2),
+                                       (2.6, 3), (9.0, 3)])
+def test_mip_nearest_level_from_derivatives(lam, level):
+    u = TextureUnit(texture=mip_texture(), min_filter="nearest", mag_filter="nearest",
+                    mip_filter="nearest")
+    out = run(u, (0.3, 0.3), derivs=derivs_for(2.0 ** lam))
+    assert out[0, 0] == pytest.approx(level / 10, abs=1e-6)
+
+
+@pytest.mark.parametrize("lam,expect", [(0.5, 0.05), (1.4, 0.14), (2.25, 0.225), (3.5, 0.3), (7.0, 0.3)])
+def test_mip_linear_blend(lam, expect):
+    u = TextureUnit(texture=mip_texture(), min_filter="linear", mag_filter="linear", mip_filter="linear")
+    out = run(u, (0.3, 0.3), derivs=derivs_for(2.0 ** lam))
+    assert out[0, 0] == pytest.approx(expect, abs=1e-5)
+
+
+def test_lod_bias_base_and_max_level():
+    t = mip_texture()
+    u = TextureUnit(texture=t, mip_filter="nearest", lod_bias=1.0)
+    assert run(u, (0.3, 0.3), derivs=derivs_for(2.0))[0, 0] == pytest.approx(0.2)
+    u = TextureUnit(texture=t, mip_filter="nearest", base_level=1)
+    assert run(u, (0.3, 0.3))[0, 0] == pytest.approx(0.1)           # no derivatives: base level
+    # rho is measured on the base level: 4 texels of level 1 -> lambda 2 -> level 3
+    assert run(u, (0.3, 0.3), derivs=derivs_for(8.0))[0, 0] == pytest.approx(0.3)
+    u = TextureUnit(texture=t, mip_filter="linear", max_level=2)
+    assert run(u, (0.3, 0.3), derivs=derivs_for(2.0 ** 5))[0, 0] == pytest.approx(0.2)
+    u = TextureUnit(texture=t, mip_filter="none")
+    assert run(u, (0.3, 0.3), derivs=derivs_for(2.0 ** 5))[0, 0] == pytest.approx(0.0)
+
+
+def test_gl_magnification_switch_point_c():
+    # MAG LINEAR + MIN NEAREST_MIPMAP_NEAREST: c = 0.5 in GL, so lambda = 0.3 still magnifies
+    # (linear at the base level); D3D has c = 0 and minifies (nearest).
+    t = grid_texture()
+    u = TextureUnit(texture=t, mag_filter="linear", min_filter="nearest", mip_filter="nearest")
+    d = np.zeros((6, 1), np.float32)
+    d[0] = 2.0 ** 0.3 / 4
+    lin = run(u, (0.3, 0.5), derivs=d, api="gl")[:, 0]
+    near = run(u, (0.3, 0.5), derivs=d, api="d3d")[:, 0]
+    np.testing.assert_allclose(near, texel(1, 1), atol=1e-6)
+    assert not np.allclose(lin, near)
+    exp = (0.3 * 0.5 * texel(0, 0) + 0.7 * 0.5 * texel(1, 0)
+           + 0.3 * 0.5 * texel(0, 1) + 0.7 * 0.5 * texel(1, 1))
+    np.testing.assert_allclose(lin, exp, atol=1e-6)
+
+
+def test_3d_trilinear_in_space():
+    lv = np.zeros((4, 2, 2, 2), np.float32)
+    vals = np.arange(8, dtype=np.float32).reshape(2, 2, 2) / 10  # [k, j, i]
+    lv[0] = vals
+    lv[3] = 1
+    t = Texture(levels=[lv], base_format="rgba", target="3d")
+    u = TextureUnit(texture=t, target="3d", mag_filter="linear", min_filter="linear")
+    out = run(u, (0.5, 0.5, 0.5), (0.25, 0.25, 0.5), (0.25, 0.75, 0.75))
+    assert out[0, 0] == pytest.approx(vals.mean())
+    assert out[0, 1] == pytest.approx((vals[0, 0, 0] + vals[1, 0, 0]) / 2)
+    # w - 0.5 = 1.0 -> slice 1 (k1 clamped by wrap to 0 with weight 0)
+    assert out[0, 2] == pytest.approx(vals[1, 1, 0])
+    un = TextureUnit(texture=t, target="3d")
+    assert run(un, (0.75, 0.25, 0.75))[0, 0] == pytest.approx(vals[1, 0, 1])
+
+
+def test_no_texture_reads_white_and_probe():
+    assert np.all(run(TextureUnit(), (0.2, 0.3)) == 1.0)
+
+    class P:
+        def __init__(self):
+            self.ev = []
+
+        def record(self, kind, **data):
+            self.ev.append((kind, data))
+
+    p = P()
+    u = TextureUnit(texture=grid_texture(), mag_filter="linear", min_filter="linear")
+    c = coords((0.1, 0.1), (0.3, 0.5))
+    out = sample(u, c, None, api="gl", probe=p, probe_index=1, unit_index=3)
+    assert len(p.ev) == 1
+    kind, data = p.ev[0]
+    assert kind == "texture" and data["unit"] == 3 and data["filter"] == "linear"
+    assert len(data["texels"]) == 4 and data["level"] == 0
+    np.testing.assert_allclose(data["value"], out[:, 1], atol=0)
+    np.testing.assert_allclose(data["coords"], (0.3, 0.5, 0.0), atol=1e-7)
+
+
+def test_batches_mix_levels_and_filters():
+    # One batch with fragments at different LODs gives the same values as one at a time.
+    t = mip_texture()
+    u = TextureUnit(texture=t, min_filter="linear", mag_filter="nearest", mip_filter="linear")
+    lams = np.array([-2, 0.2, 1.3, 2.7, 5.0], np.float32)
+    d = np.zeros((6, 5), np.float32)
+    d[0] = 2.0 ** lams / 8
+    c = np.tile(np.array([[0.3], [0.6], [0.0]], np.float32), (1, 5))
+    batch = sample(u, c, d, api="gl")
+    for k in range(5):
+        one = sample(u, c[:, k:k + 1], d[:, k:k + 1], api="gl")
+        np.testing.assert_allclose(batch[:, k], one[:, 0], atol=1e-7)
