@@ -129,6 +129,11 @@ class ClientArray:
     data: object
 
 
+def _names(table: dict) -> set:
+    """The canonical names of a spec table's rows."""
+    return {sd.name for sd in table.values()}
+
+
 def _texenv_defaults() -> dict:
     return {sd.name: sd.default for sd in spec.TEXENV_PNAMES.values()}
 
@@ -290,7 +295,7 @@ class GLDevice(Device):
 
     def _set_cap(self, cap, on: bool):
         name = self._enum(cap, "capability")
-        if name not in spec.ENABLE_CAPS:
+        if E(name) not in spec.ENABLE_CAPS:
             raise _invalid_enum("capability for glEnable/glDisable", E(name))
         if name in _TARGETS:
             u = self.units[self.active]
@@ -1139,7 +1144,7 @@ class GLDevice(Device):
             unit.lod_bias = float(values[0])
             return
         sd = spec.TEXENV_PNAMES.get(p)
-        if sd is None:
+        if sd is None or sd.name == "GL_TEXTURE_LOD_BIAS":
             raise _invalid_enum("texture environment parameter", p)
         if sd.name == "GL_TEXTURE_ENV_COLOR":
             if len(values) < 4:
@@ -1240,7 +1245,7 @@ class GLDevice(Device):
 
     def _light(self, light, pname, values, integer):
         i = self._light_index(light)
-        name = self._enum(pname, "light parameter", set(spec.LIGHT_PNAMES))
+        name = self._enum(pname, "light parameter", _names(spec.LIGHT_PNAMES))
         L = self.lights[i]
         mv = self.stacks["GL_MODELVIEW"][-1]
         if name in ("GL_AMBIENT", "GL_DIFFUSE", "GL_SPECULAR"):
@@ -1283,7 +1288,7 @@ class GLDevice(Device):
 
     def _material(self, face, pname, values, integer):
         f = self._enum(face, "face", {"GL_FRONT", "GL_BACK", "GL_FRONT_AND_BACK"})
-        name = self._enum(pname, "material parameter", set(spec.MATERIAL_PNAMES))
+        name = self._enum(pname, "material parameter", _names(spec.MATERIAL_PNAMES))
         faces = ["front", "back"] if f == "GL_FRONT_AND_BACK" else [f[3:].lower()]
         for fc in faces:
             m = self.materials[fc]
@@ -1313,7 +1318,7 @@ class GLDevice(Device):
         self._material(face, pname, self.floats(params), True)
 
     def _light_model(self, pname, values, integer):
-        name = self._enum(pname, "light model parameter", set(spec.LIGHT_MODEL_PNAMES))
+        name = self._enum(pname, "light model parameter", _names(spec.LIGHT_MODEL_PNAMES))
         if name == "GL_LIGHT_MODEL_AMBIENT":
             vals = values[:4]
             if integer:

@@ -1,0 +1,182 @@
+"""The public Python API of tracevm. The command line is a thin layer over it.
+
+    >>> import tracevm.api as tv
+    >>> trace = tv.load("traces/emboss_2d.trace")
+    >>> [d.format() for d in tv.check(trace)]
+    []
+    >>> result = tv.run(trace, size=(256, 256))
+    >>> result.image.shape
+    (256, 256, 4)
+
+``run`` raises :class:`tracevm.errors.TraceError` for any error in the trace (syntax,
+validation, run time, limits); API-level mistakes are warnings in ``RunResult.warnings``
+(errors with ``strict=True``).
+"""
+from __future__ import annotations
+
+import os
+import sys
+import traceback
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Optional, Union
+
+import numpy as np
+
+from .check import check_program
+from .errors import Diagnostic, Span, TraceError, error
+from .interp.interpreter import Interpreter, Limits
+from .spec import d3d as d3d_spec
+from .spec import registry
+from .spec.host import HOST_FUNCTIONS
+from .syntax import ast
+from .syntax.parser import parse_file, parse_text
+
+__all__ = ["Trace", "RunResult", "Limits", "load", "loads", "check", "run", "make_backend"]
+
+
+@dataclass
+class Trace:
+    """A parsed trace: its AST and where it came from."""
+
+    program: ast.Program
+    name: str
+
+    @property
+    def api(self) -> Optional[str]:
+        """``"d3d"``, ``"gl"`` or ``None`` (a trace with no API call)."""
+        return check_program(self.program)[1]
+
+
+@dataclass
+class RunResult:
+    """What a run produced. ``frames``: one (H, W, 4) uint8 image per presented frame, top
+    row first. ``image``: the last presented frame, or the framebuffer at the end when the
+    trace never presents."""
+
+    frames: list
+    image: np.ndarray
+    warnings: list
+    draw_count: int = 0
+    call_count: int = 0
+    renderer: str = ""
+    api: Optional[str] = None
+
+
+def loads(text: str, name: str = "<string>", base_dir: Optional[Union[str, Path]] = None) -> Trace:
+    """Parse trace source text. ``base_dir`` resolves ``#include`` and file paths."""
+    prog = parse_text(text, name, base_dir=Path(base_dir) if base_dir else None)
+    return Trace(prog, name)
+
+
+def load(path: Union[str, Path]) -> Trace:
+    """Parse a trace file."""
+    p = Path(path)
+    return Trace(parse_file(p), str(p))
+
+
+def check(trace: Trace) -> list:
+    """Static diagnostics (errors and warnings) of a trace; running it needs none of them
+    to be an error."""
+    return check_program(trace.program)[0]
+
+
+def make_backend(name: str = "numpy", *, precision: str = "float32", gl_platform: str = "auto",
+                 gl_driver: Optional[str] = None):
+    """A renderer by name: ``"numpy"`` (the reference) or ``"gl"`` (the system's OpenGL)."""
+    if name == "numpy":
+        from .backends.numpy_backend import NumpyBackend
+        return NumpyBackend(precision=precision)
+    if name == "gl":
+        from .backends.gl_backend import GLBackend, gl_available
+        ok, why = gl_available(gl_platform)
+        if not ok:
+            raise error(f"the gl backend is not available: {why}")
+        return GLBackend(platform=gl_platform, driver=gl_driver)
+    raise error(f"unknown backend '{name}' (use numpy or gl)")
+
+
+def run(trace: Union[Trace, str, Path], *, size: Optional[tuple] = None, backend="numpy",
+        precision: str = "float32", strict: bool = False, limits: Optional[Limits] = None,
+        observer=None, probe=None, gl_platform: str = "auto", gl_driver: Optional[str] = None) -> RunResult:
+    """Execute a trace and return its frames.
+
+    trace: a :class:`Trace`, or a path to a trace file.
+    size: (width, height) -- replaces the trace's tvRenderTarget (default 256x256).
+    backend: "numpy", "gl", or a Backend instance.
+    precision: "float32" (default) or "unorm8" (8-bit fixed-point combiners).
+    observer: optional object with on_call/on_draw/on_frame methods (see the tools).
+    probe: optional :class:`tracevm.pipeline.probe.PixelProbe` (numpy backend).
+    """
+    if not isinstance(trace, Trace):
+        trace = load(trace)
+    if precision not in ("float32", "unorm8"):
+        raise error(f"unknown precision '{precision}' (use float32 or unorm8)")
+    limits = limits or Limits()
+    diags, api = check_program(trace.program)
+    errors = [d for d in diags if d.severity == "error"]
+    if errors:
+        raise TraceError(errors)
+    if size is not None:
+        w, h = size
+        if w <= 0 or h <= 0 or max(w, h) > limits.max_target_size:
+            raise error(f"--size {w}x{h} is outside 1..{limits.max_target_size} "
+                        f"(raise the limit with --max-target-size)")
+    be = make_backend(backend, precision=precision, gl_platform=gl_platform,
+                      gl_driver=gl_driver) if isinstance(backend, str) else backend
+    if probe is not None:
+        if not hasattr(be, "probe"):
+            raise error("pixel probes need the numpy backend")
+        be.probe = probe
+    width, height = size if size is not None else (256, 256)
+    from .device.d3d import D3DDevice
+    from .device.gl import GLDevice
+    from .device.host import Host
+    from .device import d3dx
+
+    dev_cls = D3DDevice if api == "d3d" else GLDevice
+    device = dev_cls(be, width=width, height=height, limits=limits, strict=strict, observer=observer)
+    device.size_locked = size is not None
+    host = Host(device, limits)
+    host_names = set(HOST_FUNCTIONS)
+    api_names = set(registry.FUNCTIONS) - host_names
+    d3dx_names = set(d3d_spec.D3DX_FUNCTIONS)
+
+    def api_call(name, args, node):
+        if name in d3dx_names:
+            return d3dx.call(name, args, node)
+        fn = registry.METHODS.get(name) if isinstance(node, ast.MethodCall) else registry.FUNCTIONS.get(name)
+        return device.dispatch(fn, args, node.span)
+
+    def host_call(name, args, node):
+        device.span = node.span
+        result = host.call(name, args, node)
+        if observer is not None and hasattr(observer, "on_host_call"):
+            observer.on_host_call(name, args, result, node.span)
+        return result
+
+    interp = Interpreter(trace.program, constants={k: c.value for k, c in registry.CONSTANTS.items()},
+                         api_functions=api_names, api_call=api_call, host_functions=host_names,
+                         host_call=host_call, methods=set(registry.METHODS), limits=limits)
+    old_limit = sys.getrecursionlimit()
+    sys.setrecursionlimit(max(old_limit, 20000))
+    try:
+        interp.run()
+    except TraceError as e:
+        e.warnings = list(device.warnings)
+        raise
+    except MemoryError:
+        raise error("out of memory while running the trace", device.span)
+    except Exception as e:  # never a traceback for a user's trace (contract §1)
+        if os.environ.get("TRACEVM_DEBUG"):
+            raise
+        where = device.span
+        raise error(f"internal error: {type(e).__name__}: {e} (please report this; set "
+                    f"TRACEVM_DEBUG=1 for the traceback)", where)
+    finally:
+        sys.setrecursionlimit(old_limit)
+    image = device.frames[-1] if device.frames else be.read()
+    result = RunResult(frames=list(device.frames), image=image, warnings=list(device.warnings),
+                       draw_count=device.draw_count, call_count=device.call_no,
+                       renderer=getattr(be, "renderer", be.name), api=api)
+    return result

@@ -1,0 +1,343 @@
+"""The static pass: everything that can be known about a trace without running it.
+
+Names are bound (variables, ``#define``s, functions, API constants), calls and methods
+resolved against the spec, argument counts checked, and argument *kinds* checked where the
+text shows them: a string where a number goes, or a constant of another family
+(``D3DTA_DIFFUSE`` where a ``D3DTOP_*`` goes), including the polymorphic value of
+``SetTextureStageState``/``SetRenderState``/``glTexEnv`` whose type depends on its state or
+pname argument. Mixing Direct3D and OpenGL calls is an error. A trace with any error here
+does not start (contract §6).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Optional
+
+from .errors import Diagnostic, Span, did_you_mean
+from .interp.interpreter import MATH_FUNCTIONS
+from .spec import registry
+from .spec.types import Enum, Flags, Handle, Polymorphic, Ref, Str
+from .syntax import ast
+
+
+@dataclass(frozen=True)
+class Kind:
+    """What the text shows about a value: ``"str"``, ``"num"``, ``"const"`` (with its
+    family and name) or ``"unknown"`` (a variable)."""
+
+    what: str
+    family: Optional[str] = None
+    name: Optional[str] = None
+    value: Optional[int] = None
+
+
+UNKNOWN = Kind("unknown")
+NUM = Kind("num")
+STR = Kind("str")
+
+# Families that fit any numeric slot.
+_NEUTRAL = {"common", "math"}
+
+
+class Checker:
+    def __init__(self, program: ast.Program):
+        self.program = program
+        self.diags: list[Diagnostic] = []
+        self.functions = {it.name: it for it in program.items if isinstance(it, ast.FunctionDef)}
+        self.defines: dict[str, Optional[ast.Expr]] = {}
+        self._collect_defines(program.items)
+        self.global_names: set[str] = set()
+        for it in program.items:
+            if isinstance(it, ast.Decl):
+                for d in it.declarators:
+                    self.global_names.add(d.name)
+        self.api: Optional[str] = None
+        self.api_span: Optional[Span] = None
+        self._define_stack: list[str] = []
+
+    def _collect_defines(self, items):
+        for it in items:
+            if isinstance(it, ast.Define):
+                self.defines[it.name] = it.value
+            elif isinstance(it, ast.Block):
+                self._collect_defines(it.body)
+            elif isinstance(it, ast.FunctionDef):
+                self._collect_defines(it.body.body)
+
+    def err(self, msg: str, span: Span) -> None:
+        self.diags.append(Diagnostic("error", msg, span))
+
+    # ------------------------------------------------------------ walk
+
+    def run(self) -> list[Diagnostic]:
+        top: list[set] = [set()]
+        for it in self.program.items:
+            if isinstance(it, ast.FunctionDef):
+                if it.name in registry.ALL_CALLABLE:
+                    self.err(f"'{it.name}' is an API function and cannot be redefined", it.name_span)
+                scope = [set(self.global_names), {p.name for p in it.params}]
+                seen = set()
+                for p in it.params:
+                    if p.name in seen:
+                        self.err(f"parameter '{p.name}' appears twice", p.span)
+                    seen.add(p.name)
+                for s in it.body.body:
+                    self.stmt(s, scope)
+            else:
+                self.stmt(it, top)
+        return self.diags
+
+    def stmt(self, s, scopes: list) -> None:
+        t = type(s)
+        if t is ast.ExprStmt:
+            self.expr(s.expr, scopes)
+        elif t is ast.Decl:
+            for d in s.declarators:
+                for e in d.dims:
+                    if e is not None:
+                        self.expr(e, scopes)
+                if d.init is not None:
+                    self.expr(d.init, scopes)
+                scopes[-1].add(d.name)
+        elif t is ast.Block:
+            inner = scopes + [set()]
+            for x in s.body:
+                self.stmt(x, inner)
+        elif t is ast.If:
+            self.expr(s.cond, scopes)
+            self.stmt(s.then, scopes + [set()])
+            if s.other is not None:
+                self.stmt(s.other, scopes + [set()])
+        elif t is ast.For:
+            inner = scopes + [set()]
+            if s.init is not None:
+                self.stmt(s.init, inner)
+            if s.cond is not None:
+                self.expr(s.cond, inner)
+            if s.step is not None:
+                self.expr(s.step, inner)
+            self.stmt(s.body, inner + [set()])
+        elif t is ast.While:
+            self.expr(s.cond, scopes)
+            self.stmt(s.body, scopes + [set()])
+        elif t is ast.Return:
+            if s.value is not None:
+                self.expr(s.value, scopes)
+        elif t is ast.Define:
+            if s.value is not None:
+                self.expr(s.value, scopes)
+        elif t is ast.FunctionDef:
+            self.err("functions can only be defined at the top level", s.span)
+
+    def _visible(self, scopes) -> set:
+        out = set()
+        for sc in scopes:
+            out |= sc
+        return out
+
+    def name_kind(self, name: str, span: Span, scopes) -> Kind:
+        for sc in reversed(scopes):
+            if name in sc:
+                return UNKNOWN
+        if name in self.defines:
+            e = self.defines[name]
+            if e is None or name in self._define_stack:
+                return UNKNOWN
+            self._define_stack.append(name)
+            try:
+                return self.expr(e, scopes, report=False)
+            finally:
+                self._define_stack.pop()
+        c = registry.CONSTANTS.get(name)
+        if c is not None:
+            return Kind("const", c.family, name, c.value) if isinstance(c.value, int) else NUM
+        if name in self.functions:
+            return UNKNOWN
+        candidates = self._visible(scopes) | set(self.defines) | set(registry.CONSTANTS)
+        self.err(f"unknown name '{name}'{did_you_mean(name, candidates)}", span)
+        return UNKNOWN
+
+    def expr(self, e, scopes, report: bool = True) -> Kind:
+        if not report:
+            saved = self.diags
+            self.diags = []
+            try:
+                return self.expr(e, scopes)
+            finally:
+                self.diags = saved
+        t = type(e)
+        if t is ast.Num:
+            return Kind("num", value=e.value if isinstance(e.value, int) else None)
+        if t is ast.Str:
+            return STR
+        if t is ast.Name:
+            return self.name_kind(e.id, e.span, scopes)
+        if t is ast.Binary:
+            a = self.expr(e.left, scopes)
+            b = self.expr(e.right, scopes)
+            if e.op in ("|", "+") and a.what == "const" and b.what == "const" and a.family == b.family:
+                return Kind("const", a.family, a.name, (a.value | b.value) if e.op == "|" else a.value + b.value)
+            if a.what == "str" or b.what == "str":
+                self.err(f"operator '{e.op}' needs numbers, not a string", e.span)
+            if e.op == "|" and a.what == "const" and b.what in ("num",):
+                return Kind("const", a.family, a.name)
+            return NUM if a.what != "unknown" and b.what != "unknown" else UNKNOWN
+        if t is ast.Unary:
+            k = self.expr(e.operand, scopes)
+            if k.what == "str":
+                self.err(f"operator '{e.op}' needs a number, not a string", e.span)
+            return NUM if k.what != "unknown" else UNKNOWN
+        if t is ast.Ternary:
+            self.expr(e.cond, scopes)
+            a = self.expr(e.then, scopes)
+            self.expr(e.other, scopes)
+            return a
+        if t is ast.Assign:
+            self._lvalue(e.target, scopes)
+            self.expr(e.value, scopes)
+            return UNKNOWN
+        if t is ast.IncDec:
+            self._lvalue(e.target, scopes)
+            return UNKNOWN
+        if t is ast.Call:
+            return self.call(e, scopes)
+        if t is ast.MethodCall:
+            return self.method(e, scopes)
+        if t is ast.Index:
+            self.expr(e.base, scopes)
+            self.expr(e.index, scopes)
+            return UNKNOWN
+        if t is ast.Member:
+            self.expr(e.base, scopes)
+            return UNKNOWN
+        if t in (ast.AddrOf, ast.Deref):
+            self.expr(e.operand, scopes)
+            return UNKNOWN
+        if t is ast.Cast:
+            k = self.expr(e.operand, scopes)
+            return k if not e.type_name.endswith("*") else UNKNOWN
+        if t is ast.InitList:
+            for x in e.items:
+                self.expr(x, scopes)
+            return UNKNOWN
+        return UNKNOWN
+
+    def _lvalue(self, target, scopes) -> None:
+        if isinstance(target, ast.Name):
+            if target.id in self._visible(scopes):
+                return
+            if target.id in registry.CONSTANTS or target.id in self.defines:
+                self.err(f"cannot assign to the constant '{target.id}'", target.span)
+                return
+            self.err(f"unknown variable '{target.id}'{did_you_mean(target.id, self._visible(scopes))}"
+                     " (declare it first, e.g. 'int " + target.id + " = 0;')", target.span)
+            return
+        self.expr(target, scopes)
+
+    # ------------------------------------------------------------ calls
+
+    def _note_api(self, api: str, name: str, span: Span) -> None:
+        if api not in ("gl", "d3d"):
+            return
+        if self.api is None:
+            self.api, self.api_span = api, span
+        elif self.api != api:
+            first = "Direct3D" if self.api == "d3d" else "OpenGL"
+            this = "Direct3D" if api == "d3d" else "OpenGL"
+            self.err(f"{name} is a {this} call, but this trace drives {first} (its first {first} call "
+                     f"is at line {self.api_span.line}); a trace drives one API", span)
+
+    def call(self, e: ast.Call, scopes) -> Kind:
+        kinds = [self.expr(a, scopes) for a in e.args]
+        name = e.name
+        if name in self.functions:
+            fn = self.functions[name]
+            if len(e.args) != len(fn.params):
+                self.err(f"{name} takes {len(fn.params)} argument(s), {len(e.args)} given", e.span)
+            return UNKNOWN
+        if name in MATH_FUNCTIONS:
+            n = MATH_FUNCTIONS[name]
+            if len(e.args) != n:
+                self.err(f"{name} takes {n} argument(s), {len(e.args)} given", e.span)
+            for k, a in zip(kinds, e.args):
+                if k.what == "str":
+                    self.err(f"{name} needs a number, not a string", a.span)
+            return NUM
+        fn = registry.FUNCTIONS.get(name)
+        if fn is None:
+            cands = set(self.functions) | set(MATH_FUNCTIONS) | set(registry.FUNCTIONS)
+            hint = did_you_mean(name, cands)
+            if not hint and name in registry.METHODS:
+                hint = f" ({name} is a device method: write 'pd3dDevice->{name}(...)')"
+            self.err(f"unknown function '{name}'{hint}", e.name_span)
+            return UNKNOWN
+        self._note_api(fn.api, name, e.name_span)
+        self.args(fn, e.args, kinds, e.span)
+        return NUM if fn.ret is not None and not isinstance(fn.ret, Handle) else UNKNOWN
+
+    def method(self, e: ast.MethodCall, scopes) -> Kind:
+        kinds = [self.expr(a, scopes) for a in e.args]
+        fn = registry.METHODS.get(e.method)
+        if fn is None:
+            hint = did_you_mean(e.method, registry.METHODS)
+            self.err(f"unknown method '{e.method}'{hint}", e.method_span)
+            return UNKNOWN
+        self._note_api("d3d", f"{e.receiver}->{e.method}", e.method_span)
+        if fn.window_system:
+            return UNKNOWN  # e.g. Flip(NULL, DDFLIP_WAIT): the arguments are the window system's
+        self.args(fn, e.args, kinds, e.span)
+        return UNKNOWN
+
+    def args(self, fn, args, kinds, span: Span) -> None:
+        n = len(args)
+        lo, hi = fn.min_args, fn.max_args
+        if n < lo or (hi is not None and n > hi):
+            want = f"{lo}" if lo == hi else (f"{lo} to {hi}" if hi is not None else f"at least {lo}")
+            params = ", ".join(p.name for p in fn.params)
+            self.err(f"{fn.name} takes {want} argument(s) ({params}), {n} given", span)
+            return
+        by_name = {p.name: (i, p) for i, p in enumerate(fn.params)}
+        for i, (p, a, k) in enumerate(zip(fn.params, args, kinds)):
+            t = p.type
+            if isinstance(t, Polymorphic):
+                ki = by_name.get(t.key)
+                if ki is None:
+                    continue
+                kk = kinds[ki[0]]
+                if kk.value is None or kk.what not in ("const", "num"):
+                    continue
+                case = t.cases.get(kk.value)
+                if case is None:
+                    continue  # unknown state: the API rejects it at run time (a warning)
+                self._kind_fits(fn, p, case, a, k, state=kk.name or str(kk.value))
+            else:
+                self._kind_fits(fn, p, t, a, k)
+
+    def _kind_fits(self, fn, p, t, a, k: Kind, state: Optional[str] = None) -> None:
+        where = f"the value of {state}" if state else f"'{p.name}' of {fn.name}"
+        if isinstance(t, Ref):
+            t = t.inner
+        if isinstance(t, Str):
+            if k.what in ("num", "const"):
+                self.err(f"{where} must be a string", a.span)
+            return
+        if k.what == "str":
+            if type(t).__name__ == "Any_":
+                return
+            self.err(f"{where} must be {t.describe()}, not a string", a.span)
+            return
+        if isinstance(t, (Enum, Flags)) and k.what == "const":
+            fam = k.family
+            if fam in t.families or fam in _NEUTRAL:
+                return
+            if "GLenum" in t.families and fam in ("GLboolean", "GLbitfield"):
+                return
+            want = " or ".join(f"a {f}" for f in t.families)
+            self.err(f"'{k.name}' is a {fam} constant; {where} must be {want} value", a.span)
+
+
+def check_program(program: ast.Program) -> tuple[list[Diagnostic], Optional[str]]:
+    """Statically check a program: (diagnostics, the API it drives or None)."""
+    c = Checker(program)
+    diags = c.run()
+    return diags, c.api

@@ -1,0 +1,110 @@
+"""The host calls: the ``tv*`` functions a trace's prologue uses for what the application,
+not the API, did -- render target, frames, textures and images, meshes, and the
+application-side math of the techniques (tangent frames, the emboss texture-coordinate
+shift, light vectors encoded in colours, normal and du/dv maps made from height maps).
+
+Each is small and named after what it does; :mod:`tracevm.device.host` implements them.
+Images are top row first (as in a PNG); meshes are made with trimesh.
+"""
+from __future__ import annotations
+
+from .types import Any_, Array, Float, Function, Handle, Int, Param, Ref, Str
+
+_T = Handle("texture", nullable=False)
+_I = Handle("image", nullable=False)
+_M = Handle("mesh", nullable=False)
+
+
+def _h(name: str, *params, ret=None, doc: str = "") -> Function:
+    return Function(name, tuple(params), ret=ret, api="host", doc=doc)
+
+
+def _p(name, t, optional=False):
+    return Param(name, t, optional)
+
+
+_LIST = [
+    _h("tvRenderTarget", _p("width", Int()), _p("height", Int()),
+       doc="Set the render-target size (overridden by --size)."),
+    _h("tvPresent", doc="End a frame (both APIs)."),
+    # ---------------------------------------------------------------- textures and images
+    _h("tvCreateTexture", _p("width", Int()), _p("height", Int()), _p("format", Any_()),
+       _p("texels", Array(Int()), optional=True), ret=_T,
+       doc="A D3D texture from packed texels (width*height integers, top row first)."),
+    _h("tvLoadTexture", _p("path", Str()), ret=_T,
+       doc="A D3D A8R8G8B8 texture from a PNG; its top row is v = 0."),
+    _h("tvTextureFromImage", _p("image", _I), _p("format", Any_()), ret=_T,
+       doc="A D3D texture of the given format from an image (signed formats take R, G in [-1, 1])."),
+    _h("tvGenerateMipmaps", _p("texture", _T),
+       doc="Give a D3D texture a box-filtered mip chain down to 1x1."),
+    _h("tvImage", _p("path", Str()), ret=_I, doc="An image from a PNG file."),
+    _h("tvImageSize", _p("image", _I), _p("width", Ref(Int())), _p("height", Ref(Int())),
+       doc="Width and height of an image."),
+    _h("tvBrickHeightImage", _p("width", Int()), _p("height", Int()),
+       _p("rows", Int(), optional=True), _p("columns", Int(), optional=True), ret=_I,
+       doc="A procedural brick-wall height map: white (high) bricks, black (low) mortar, "
+           "bevelled edges; rows x columns bricks (default 8 x 4), alternate rows offset."),
+    _h("tvBrickColorImage", _p("width", Int()), _p("height", Int()),
+       _p("rows", Int(), optional=True), _p("columns", Int(), optional=True), ret=_I,
+       doc="The matching base colour map: red-brown bricks, grey mortar."),
+    _h("tvCheckerImage", _p("width", Int()), _p("height", Int()), _p("squares", Int()),
+       _p("color0", Int()), _p("color1", Int()), ret=_I,
+       doc="A checkerboard of two 0xAARRGGBB colours."),
+    _h("tvEnvironmentImage", _p("width", Int()), _p("height", Int()), ret=_I,
+       doc="A procedural environment map: sky gradient, horizon and a few bright lights."),
+    _h("tvAttenuationImage", _p("size", Int()), ret=_I,
+       doc="A 2D radial distance-attenuation map: 1 - (r/R)^2 clamped, r from the centre."),
+    _h("tvAttenuationVolume", _p("size", Int()), ret=_I,
+       doc="A 3D (size^3) distance-attenuation volume for GL 3D textures."),
+    _h("tvImageWithAlpha", _p("color", _I), _p("alpha", _I), ret=_I,
+       doc="The colour image's RGB with the alpha image's luminance as alpha (base map with the "
+           "height map in its alpha, as the emboss technique needs)."),
+    _h("tvNormalMapImage", _p("height", _I), _p("scale", Float()), ret=_I,
+       doc="A tangent-space normal map from a height map (central differences, scale = bump "
+           "height in texels): RGB = N*0.5+0.5, A = the height."),
+    _h("tvDuDvImage", _p("height", _I), _p("scale", Float()), ret=_I,
+       doc="A du/dv map from a height map: R, G = -dh/du, -dh/dv * scale (signed, [-1, 1]), "
+           "B = luminance 1, A = 1."),
+    # ---------------------------------------------------------------- meshes
+    _h("tvSphere", _p("rings", Int()), _p("segments", Int()), _p("radius", Float(), optional=True), ret=_M,
+       doc="A UV sphere (trimesh), s around the equator 0..1, t from the north pole 0..1, "
+           "seam vertices duplicated."),
+    _h("tvLoadMesh", _p("path", Str()), ret=_M, doc="A mesh from a file (trimesh)."),
+    _h("tvGrid", _p("columns", Int()), _p("rows", Int()), _p("size", Float()), ret=_M,
+       doc="A flat grid in the z = 0 plane facing +z, texture coordinates 0..1."),
+    _h("tvMeshVertexCount", _p("mesh", _M), ret=Int()),
+    _h("tvMeshIndexCount", _p("mesh", _M), ret=Int()),
+    _h("tvMeshIndices", _p("mesh", _M), ret=Array(Int()), doc="Triangle-list indices."),
+    _h("tvMeshVertices", _p("mesh", _M), _p("fvf", Any_()), ret=Array(Float()),
+       doc="D3D vertex records in the FVF's order (position, normal, diffuse, specular, "
+           "texture sets)."),
+    _h("tvMeshPositions", _p("mesh", _M), ret=Array(Float()), doc="(n, 3) positions for glVertexPointer."),
+    _h("tvMeshNormals", _p("mesh", _M), ret=Array(Float()), doc="(n, 3) normals."),
+    _h("tvMeshTexCoords", _p("mesh", _M), _p("set", Int()), ret=Array(Float()),
+       doc="(n, 2) texture coordinates of a set (0 = the mesh's, 1+ = set by the tv*Shift calls)."),
+    _h("tvMeshColors", _p("mesh", _M), ret=Array(Float()), doc="(n, 4) float RGBA vertex colours."),
+    _h("tvMeshSetColor", _p("mesh", _M), _p("color", Int()), doc="Give every vertex one 0xAARRGGBB colour."),
+    _h("tvMeshTangentFrame", _p("mesh", _M), _p("vertex", Int()), _p("frame", Any_()),
+       doc="Fill a 12-float array with the vertex's position, normal, tangent (direction of "
+           "increasing t) and binormal (N x T) in object space."),
+    _h("tvMeshEmbossShift", _p("mesh", _M), _p("light_x", Float()), _p("light_y", Float()),
+       _p("light_z", Float()), _p("light_w", Float()), _p("amount", Float()),
+       doc="Emboss bump mapping's application step: per vertex, the light vector (to the "
+           "object-space light position, or the direction when w = 0) in tangent space; texture "
+           "set 1 = set 0 + amount * its tangent-plane components, no shift where the normal "
+           "component is negative."),
+    _h("tvMeshLightToDiffuse", _p("mesh", _M), _p("light_x", Float()), _p("light_y", Float()),
+       _p("light_z", Float()), _p("light_w", Float()),
+       doc="DOT3's application step: the normalised tangent-space light vector per vertex "
+           "encoded in the diffuse colour as L*0.5+0.5."),
+    _h("tvMeshDistanceCoords", _p("mesh", _M), _p("set", Int()), _p("light_x", Float()),
+       _p("light_y", Float()), _p("light_z", Float()), _p("radius", Float()),
+       doc="Texture set `set` = (p - light)/(2*radius) + 0.5 (s, t, r) for an attenuation map "
+           "or volume centred on the light."),
+    _h("tvMeshTransform", _p("mesh", _M), _p("matrix", Any_()),
+       doc="Transform a mesh's positions and normals by a 16-number row-major matrix (row vectors)."),
+    _h("tvEncodeVector", _p("x", Float()), _p("y", Float()), _p("z", Float()), ret=Int(),
+       doc="A normalised vector as a 0xAARRGGBB colour (v*0.5+0.5), e.g. for TEXTUREFACTOR."),
+]
+
+HOST_FUNCTIONS: dict[str, Function] = {f.name: f for f in _LIST}

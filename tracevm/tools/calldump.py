@@ -1,0 +1,141 @@
+"""``tracevm dump``: the calls as executed, one a line, with symbolic names.
+
+The output is itself a trace: loops and user functions are unrolled into the API calls
+they made, arrays become declarations, values are printed by their spec names
+(``D3DTOP_MODULATE``, ``D3DTA_TEXTURE | D3DTA_COMPLEMENT``, ``GL_COMBINE``), host calls
+that made textures, images and meshes are kept so that running the dump reaches the same
+state. Calls replayed by ``glCallList`` appear as comments under the call.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ..interp.values import ArrayValue, Ref, bits_float, deref, flatten
+from ..spec import enums, registry
+from ..spec.types import Bool, Color, Enum, Flags, FloatBits, Polymorphic, Ref as RefT
+
+
+def _num(v) -> str:
+    if isinstance(v, bool):
+        return "TRUE" if v else "FALSE"
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, float):
+        r = repr(v)
+        if "inf" in r or "nan" in r:
+            return "0.0"
+        return r if ("." in r or "e" in r) else r + ".0"
+    return str(v)
+
+
+class CallDumper:
+    """Observer that records every executed call and host call as trace text."""
+
+    def __init__(self, api_name=None):
+        self.lines: list[str] = []
+        self.names: dict[int, str] = {}
+        self.counter = 0
+        self.api = api_name
+
+    # ------------------------------------------------------------ observer hooks
+
+    def on_host_call(self, name, args, result, span) -> None:
+        fn = registry.FUNCTIONS.get(name)
+        text = f"{name}({', '.join(self._arg(a, p.type if fn and i < len(fn.params) else None) for i, (a, p) in enumerate(zip(args, fn.params if fn else [None] * len(args))))})"
+        if result is not None and not isinstance(result, (int, float, str)):
+            var = self._bind(result, {"Texture": "tex", "Image": "img", "Mesh": "mesh"}.get(type(result).__name__, "arr"))
+            decl = {"Texture": "LPDIRECT3DTEXTURE2", "Image": "TVIMAGE", "Mesh": "TVMESH"}.get(type(result).__name__, "float")
+            suffix = "[]" if isinstance(result, ArrayValue) else ""
+            self.lines.append(f"{decl} {var}{suffix} = {text};")
+        else:
+            self.lines.append(f"{text};")
+
+    def on_call(self, call_no, name, args, span, device) -> None:
+        fn = registry.METHODS.get(name) if name in registry.METHODS else registry.FUNCTIONS.get(name)
+        if getattr(device, "list_depth", 0):
+            self.lines.append(f"    // [{call_no}] replayed from the display list: {name}(...)")
+            return
+        if fn is None:
+            return
+        if fn.window_system:
+            shown = ""
+        else:
+            params = list(fn.params) + [None] * max(0, len(args) - len(fn.params))
+            by_name = {p.name: i for i, p in enumerate(fn.params)}
+            parts = []
+            for a, p in zip(args, params):
+                t = p.type if p is not None else None
+                if isinstance(t, Polymorphic):
+                    key = deref(args[by_name[t.key]]) if t.key in by_name else None
+                    t = t.cases.get(key, t.default) if isinstance(key, int) else None
+                parts.append(self._arg(a, t))
+            shown = ", ".join(parts)
+        prefix = "pd3dDevice->" if fn.kind == "method" else ""
+        self.lines.append(f"{prefix}{name}({shown}); // [{call_no}]")
+
+    # ------------------------------------------------------------ values
+
+    def _bind(self, obj, stem: str) -> str:
+        key = id(obj)
+        if key not in self.names:
+            self.counter += 1
+            self.names[key] = f"_{stem}{self.counter}"
+            self._keep = getattr(self, "_keep", [])
+            self._keep.append(obj)  # keep ids unique while the dump lives
+        return self.names[key]
+
+    def _array(self, arr: ArrayValue) -> str:
+        if id(arr) in self.names:
+            return self.names[id(arr)]
+        vals = flatten(arr)
+        var = self._bind(arr, "a")
+        body = ", ".join(self._scalar(v) for v in vals)
+        self.lines.append(f"float {var}[] = {{ {body} }};")
+        return var
+
+    def _scalar(self, v) -> str:
+        v = deref(v)
+        if isinstance(v, (int, float)):
+            return _num(v)
+        if isinstance(v, str):
+            return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+        if v is None:
+            return "NULL"
+        if id(v) in self.names:
+            return self.names[id(v)]
+        return "NULL"
+
+    def _arg(self, a, t) -> str:
+        if isinstance(t, RefT):
+            t = t.inner
+        if isinstance(a, Ref):
+            v = a.get()
+            if isinstance(v, ArrayValue):
+                return self._array(v)
+            var = self._bind(a, "r")
+            self.lines.append(f"DWORD {var} = {self._scalar(v) if isinstance(v, (int, float)) else 0};")
+            return f"&{var}"
+        v = deref(a)
+        if isinstance(v, ArrayValue):
+            return self._array(v)
+        if isinstance(v, (int, float)) and not isinstance(v, bool) and t is not None:
+            if isinstance(t, FloatBits):
+                return _num(bits_float(v) if isinstance(v, int) else float(v))
+            iv = int(v) if float(v).is_integer() else None
+            if iv is not None:
+                if isinstance(t, Color):
+                    return f"0x{iv & 0xFFFFFFFF:08X}"
+                if isinstance(t, Flags):
+                    return enums.flag_names(t.families[0], iv) if iv else "0"
+                if isinstance(t, Enum):
+                    for fam in t.families:
+                        n = enums.name_of(fam, iv)
+                        if n:
+                            return n
+                if isinstance(t, Bool):
+                    return "TRUE" if iv else "FALSE"
+        return self._scalar(v)
+
+    def text(self) -> str:
+        head = "// tracevm dump: the calls as executed, one a line (a replayable trace)\n"
+        return head + "\n".join(self.lines) + ("\n" if self.lines else "")
