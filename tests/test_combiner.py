@@ -268,8 +268,8 @@ def test_d3d_bumpenvmap_luminance_windows_vectors(scale, offset, expected):
     prog = lower_d3d(st, textures, {})
     out = evaluate(prog, [TextureUnit(texture=t) for t in textures], frags(), api="d3d")
     exp = np.array(R.d3dcolor(expected)[:3])
-    # Windows hardware truncates/rounds its 8-bit product differently; Wine's tests allow a
-    # few units of tolerance. Ours is the exact float product.
+    # The Windows-recorded value differs from the exact product L' * texel by up to 1.2/255
+    # (the hardware's 8-bit arithmetic); ours is the exact float product.
     assert np.all(np.abs(out[:3, 0] - exp) <= 1.5 / 255), (out[:3, 0] * 255, exp * 255)
     ref = R.ref_d3d(st, [(0, 0, 0.25, 1), R.d3dcolor(0xFFFF80C0)], DIFFUSE[0], SPECULAR[0], 0)
     np.testing.assert_allclose(out[:, 0], ref, atol=TOL)

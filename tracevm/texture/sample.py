@@ -8,9 +8,11 @@ channels.
 Conventions (shared by both APIs):
 
 * Texel space is ``u = s * width``, ``v = t * height``, ``w = r * depth``; texel ``i`` covers
-  ``[i, i + 1)``, so texel centres sit at half-integers (GL 1.5 §3.8.8). D3D9's documented
-  half-texel offset is a D3D9 rasterization rule; D3D6/7 hardware sampled like GL (the DX7
-  reference rasterizer maps texel centres the same way), so it is NOT applied here.
+  ``[i, i + 1)``, so texel centres sit at half-integers (GL 1.5 §3.8.8) -- for both APIs.
+  No half-texel offset is applied for D3D: the D3D9-era "texels to pixels" offset comes
+  from D3D's integer pixel centres, which the rasterizer already models
+  (docs/ARCHITECTURE.md conventions); texel addressing itself is taken to be GL's. This
+  is a project choice, not confirmed against D3D6/7 hardware.
 * Level of detail: ``lambda = log2(rho) + lod_bias`` with ``rho`` the larger of the
   texel-space lengths of the x and y derivative vectors (GL 1.5 §3.8.8 eq. 3.17/3.18, using
   the base level's size). Minification when ``lambda > c``; ``c = 0.5`` for GL when the
