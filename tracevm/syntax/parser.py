@@ -379,37 +379,53 @@ _INT_SUFFIX = re.compile(r"(?:[uU](?:ll|LL|[lL])?|(?:ll|LL|[lL])[uU]?)?\Z")
 _FLOAT_SUFFIX = re.compile(r"[fFlL]?\Z")
 
 
+def _clip(text: str, limit: int = 40) -> str:
+    return text if len(text) <= limit else text[:limit - 3] + "..."
+
+
+def _int_in_range(value: int, text: str, span: Span) -> int:
+    # C11 6.4.4.1p6: a constant no integer type can hold is an error; the widest type of
+    # the era's compilers is the 64-bit unsigned one.
+    if value >= 1 << 64:
+        raise error(f"integer constant '{_clip(text)}' is too large", span)
+    return value
+
+
 def parse_number(text: str, span: Span) -> Union[int, float]:
     """The value of a C number literal (C11 6.4.4.1 integers, 6.4.4.2 floats)."""
     m = _HEX_INT.match(text)
     if m:
         if not _INT_SUFFIX.match(m.group(2)):
-            raise error(f"invalid suffix '{m.group(2)}' on integer constant '{text}'", span)
-        return int(m.group(1), 16)
+            raise error(f"invalid suffix '{m.group(2)}' on integer constant '{_clip(text)}'", span)
+        return _int_in_range(int(m.group(1), 16), text, span)
     m = _DEC_INT.match(text)
     if m:
         digits, suffix = m.groups()
         if suffix[:1] in ("e", "E"):
-            raise error(f"invalid number literal '{text}': exponent has no digits", span)
+            raise error(f"invalid number literal '{_clip(text)}': exponent has no digits", span)
         if not _INT_SUFFIX.match(suffix):
-            raise error(f"invalid suffix '{suffix}' on integer constant '{text}'", span)
+            raise error(f"invalid suffix '{suffix}' on integer constant '{_clip(text)}'", span)
         if len(digits) > 1 and digits[0] == "0":
             # A leading 0 makes an octal constant (C11 6.4.4.1), as period C code meant it.
             bad = next((d for d in digits if d in "89"), None)
             if bad is not None:
-                raise error(f"invalid digit '{bad}' in octal constant '{text}'", span)
-            return int(digits, 8)
-        return int(digits)
+                raise error(f"invalid digit '{bad}' in octal constant '{_clip(text)}'", span)
+            base = 8
+        else:
+            base = 10
+        if len(digits.lstrip("0")) > 25:   # also keeps int() clear of its digit limit
+            return _int_in_range(1 << 64, text, span)
+        return _int_in_range(int(digits, base), text, span)
     m = _FLOAT.match(text)
     if m:
         core, suffix = m.groups()
         if not _FLOAT_SUFFIX.match(suffix):
-            raise error(f"invalid suffix '{suffix}' on floating constant '{text}'", span)
+            raise error(f"invalid suffix '{suffix}' on floating constant '{_clip(text)}'", span)
         value = float(core)
         if math.isinf(value):
-            raise error(f"floating constant '{text}' is out of range", span)
+            raise error(f"floating constant '{_clip(text)}' is out of range", span)
         return value
-    raise error(f"invalid number literal '{text}'", span)
+    raise error(f"invalid number literal '{_clip(text)}'", span)
 
 
 _SIMPLE_ESCAPES = {"n": "\n", "t": "\t", "r": "\r", "\\": "\\", '"': '"', "'": "'",
