@@ -13,8 +13,9 @@ Method (all vectorised; no Python loop per pixel or per fragment):
   (i + c, j + c), c = 0 for D3D and 0.5 for GL.
 * **Bands.** The screen is cut into bands of rows (about 16k pixels each, so the
   temporaries of a band stay in L2). Triangles are binned to the bands their bounding
-  box touches; inside a band, large triangles are tested on their bounding rectangle by
-  broadcasting, small ones by enumerating all their candidate pixels at once.
+  box touches; inside a band the exact covered span of every (triangle, row) is
+  computed from the edge functions at once (``_spans``), and the spans are enumerated
+  into fragments -- no candidate pixel is tested and rejected.
 * **Interpolation.** Per triangle and attribute a plane ``c0 + ci*(i - i0) + cj*(j - j0)``
   (relative to the triangle's bounding-box corner, so float32 keeps its precision).
   Perspective correctness: attributes are interpolated as a/w and 1/w and divided per
@@ -34,7 +35,6 @@ import numpy as np
 
 SUB = 256.0            # sub-pixel steps per pixel
 BAND_PIXELS = 16384    # target pixels per band
-BIG_ITEM = 2048        # bounding rectangles at least this large are rasterized one by one
 CHUNK = 65536          # candidate pixels per batch inside a band
 SLICE_RUN = 48         # mean fragments per triangle above which plane evaluation uses slices
 
@@ -163,48 +163,50 @@ def bin_bands(tris: Triangles, bh: int):
     return band[order], tri[order]
 
 
-def _cover_big(tris: Triangles, t: int, r0: int, r1: int):
-    i0 = int(tris.i0[t])
-    i1 = int(tris.i1[t])
-    ii = np.arange(i0, i1 + 1, dtype=np.float64)
-    jj = np.arange(r0, r1 + 1, dtype=np.float64)
-    e = tris.edge[t]
-    E = (e[0] * ii)[None, :] + (e[1] * jj + e[2])[:, None]
-    for k in (1, 2):
-        Ek = (e[3 * k] * ii)[None, :] + (e[3 * k + 1] * jj + e[3 * k + 2])[:, None]
-        np.minimum(E, Ek, out=E)
-    rr, cc = np.nonzero(E >= 0.0)
-    return cc + i0, rr + r0
+def _spans(tris: Triangles, items: np.ndarray, r0: np.ndarray, r1: np.ndarray):
+    """Exact covered span of every (item, row): returns (t, j, lo, hi) per row.
 
-
-def _cover_small(tris: Triangles, items: np.ndarray, r0: np.ndarray, rows: np.ndarray,
-                 cols: np.ndarray):
-    sizes = rows * cols
-    tot = int(sizes.sum())
-    if tot == 0:
-        z = np.zeros(0, np.int64)
-        return z, z, z
-    it = np.repeat(np.arange(items.size), sizes)
-    off = np.arange(tot) - np.repeat(np.cumsum(sizes) - sizes, sizes)
-    w = cols[it]
-    rr = off // w
-    cc = off - rr * w
+    For edge A i + B j + C >= 0 the bound on i is ceil(-(B j + C) / A) (A > 0) or
+    floor(-(B j + C) / A) (A < 0). All operands are integers below 2**53, so the products
+    are exact and the correctly rounded quotient is an integer exactly when the true
+    quotient is one; otherwise it is at least 1/|A| away from any integer, far more than
+    the rounding error -- ceil/floor of the float quotient is therefore exact."""
+    nr = r1 - r0 + 1
+    R = int(nr.sum())
+    it = np.repeat(np.arange(items.size), nr)
+    j = r0[it] + (np.arange(R) - np.repeat(np.cumsum(nr) - nr, nr))
     t = items[it]
-    i = tris.i0[t] + cc
-    j = r0[it] + rr
-    e = tris.edge[t]
-    fi = i.astype(np.float64)
     fj = j.astype(np.float64)
-    E = e[:, 0] * fi + e[:, 1] * fj + e[:, 2]
-    for k in (1, 2):
-        np.minimum(E, e[:, 3 * k] * fi + e[:, 3 * k + 1] * fj + e[:, 3 * k + 2], out=E)
-    m = E >= 0.0
-    return t[m], i[m], j[m]
+    lo = tris.i0[t].astype(np.float64)
+    hi = tris.i1[t].astype(np.float64)
+    e = tris.edge[t]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for k in range(3):
+            A = e[:, 3 * k]
+            rhs = -(e[:, 3 * k + 1] * fj + e[:, 3 * k + 2])
+            q = rhs / A
+            pos = A > 0.0
+            neg = A < 0.0
+            lo = np.where(pos, np.maximum(lo, np.ceil(q)), lo)
+            hi = np.where(neg, np.minimum(hi, np.floor(q)), hi)
+            # A == 0 (horizontal edge): the whole row is in or out
+            out = (A == 0.0) & (rhs > 0.0)
+            hi = np.where(out, lo - 1.0, hi)
+    return t, j, lo.astype(np.int64), hi.astype(np.int64)
+
+
+def _enumerate(t, j, lo, hi):
+    cnt = np.maximum(hi - lo + 1, 0)
+    tot = int(cnt.sum())
+    r = np.repeat(np.arange(t.size), cnt)
+    i = np.repeat(lo - (np.cumsum(cnt) - cnt), cnt) + np.arange(tot)
+    return t[r], i, j[r]
 
 
 def band_chunks(tris: Triangles, items: np.ndarray, y0: int, y1: int):
     """Yield fragment batches (tri (n,), i (n,), j (n,)) int64 of one band, in primitive
-    order; a band with many candidates is split into consecutive chunks of items."""
+    order (triangle, then row, then column); a band with many candidate pixels is split
+    into consecutive chunks of items."""
     r0 = np.maximum(tris.j0[items], y0)
     r1 = np.minimum(tris.j1[items], y1 - 1)
     rows = r1 - r0 + 1
@@ -218,29 +220,8 @@ def band_chunks(tris: Triangles, items: np.ndarray, y0: int, y1: int):
     else:
         pieces = [slice(None)]
     for sl in pieces:
-        it = items[sl]
-        a = area[sl]
-        big = a >= BIG_ITEM
-        parts = []
-        if big.any():
-            for k in np.flatnonzero(big):
-                ii, jj = _cover_big(tris, int(it[k]), int(r0[sl][k]), int(r1[sl][k]))
-                parts.append((np.full(ii.size, it[k], np.int64), ii, jj))
-        small = ~big
-        if small.any():
-            parts.append(_cover_small(tris, it[small], r0[sl][small], rows[sl][small],
-                                      cols[sl][small]))
-        if not parts:
-            continue
-        if len(parts) == 1:
-            t, i, j = parts[0]
-        else:
-            t = np.concatenate([p[0] for p in parts])
-            i = np.concatenate([p[1] for p in parts])
-            j = np.concatenate([p[2] for p in parts])
-            if big.any() and small.any():
-                o = np.argsort(t, kind="stable")
-                t, i, j = t[o], i[o], j[o]
+        t, j, lo, hi = _spans(tris, items[sl], r0[sl], r1[sl])
+        t, i, j = _enumerate(t, j, lo, hi)
         if t.size:
             yield t, i, j
 
