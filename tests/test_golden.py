@@ -247,3 +247,199 @@ def test_progress_plain_and_tty():
     p.summary("done")
     out = t.getvalue()
     assert "\r[" in out and "1/2" in out and "PASS    a.trace" not in out and out.endswith("done\n")
+
+
+# ---------------------------------------------------------------- end to end (tracevm.api)
+
+#: a small D3D trace: two stages (the seed's emboss arrangement), two draws, blending
+D3D_TRACE = """\
+tvRenderTarget(16, 16);
+DWORD texels[16] = { 0x80FF0000, 0x8000FF00, 0x800000FF, 0x80FFFFFF,
+                     0x40FF0000, 0x4000FF00, 0x400000FF, 0x40FFFFFF,
+                     0xC0FF0000, 0xC000FF00, 0xC00000FF, 0xC0FFFFFF,
+                     0xFFFF0000, 0xFF00FF00, 0xFF0000FF, 0xFFFFFFFF };
+LPDIRECT3DTEXTURE2 t = tvCreateTexture(4, 4, "A8R8G8B8", texels);
+D3DTLVERTEX quad[] = {
+  { 0, 0, 0.5, 1, 0xFFFFFFFF, 0, 0 },
+  { 16, 0, 0.5, 1, 0xFF808080, 1, 0 },
+  { 0, 16, 0.5, 1, 0xFFFFFFFF, 0, 1 },
+  { 16, 16, 0.5, 1, 0xFF808080, 1, 1 },
+};
+D3DTLVERTEX tri[] = {
+  { 0, 0, 0.25, 1, 0x80FFFF00, 0, 0 },
+  { 12, 0, 0.25, 1, 0x80FFFF00, 1, 0 },
+  { 0, 12, 0.25, 1, 0x80FFFF00, 0, 1 },
+};
+pd3dDevice->Clear(0, NULL, D3DCLEAR_TARGET, 0xFF000040, 1.0, 0);
+pd3dDevice->BeginScene();
+pd3dDevice->SetTexture(0, t);
+pd3dDevice->SetTexture(1, t);
+pd3dDevice->SetTextureStageState(0, D3DTSS_COLOROP, D3DTOP_MODULATE);
+pd3dDevice->SetTextureStageState(0, D3DTSS_COLORARG1, D3DTA_TEXTURE);
+pd3dDevice->SetTextureStageState(0, D3DTSS_COLORARG2, D3DTA_DIFFUSE);
+pd3dDevice->SetTextureStageState(0, D3DTSS_ALPHAOP, D3DTOP_SELECTARG1);
+pd3dDevice->SetTextureStageState(0, D3DTSS_ALPHAARG1, D3DTA_TEXTURE);
+pd3dDevice->SetTextureStageState(1, D3DTSS_COLOROP, D3DTOP_SELECTARG2);
+pd3dDevice->SetTextureStageState(1, D3DTSS_COLORARG2, D3DTA_CURRENT);
+pd3dDevice->SetTextureStageState(1, D3DTSS_ALPHAOP, D3DTOP_ADDSIGNED);
+pd3dDevice->SetTextureStageState(1, D3DTSS_ALPHAARG1, D3DTA_TEXTURE | D3DTA_COMPLEMENT);
+pd3dDevice->SetTextureStageState(1, D3DTSS_ALPHAARG2, D3DTA_CURRENT);
+pd3dDevice->DrawPrimitive(D3DPT_TRIANGLESTRIP, D3DFVF_XYZRHW | D3DFVF_DIFFUSE | D3DFVF_TEX1, quad, 4, 0);
+pd3dDevice->SetTextureStageState(0, D3DTSS_COLOROP, D3DTOP_SELECTARG1);
+pd3dDevice->SetTextureStageState(0, D3DTSS_COLORARG1, D3DTA_DIFFUSE);
+pd3dDevice->SetTextureStageState(0, D3DTSS_ALPHAARG1, D3DTA_DIFFUSE);
+pd3dDevice->SetTextureStageState(1, D3DTSS_COLOROP, D3DTOP_DISABLE);
+pd3dDevice->SetRenderState(D3DRENDERSTATE_ALPHABLENDENABLE, TRUE);
+pd3dDevice->SetRenderState(D3DRENDERSTATE_SRCBLEND, D3DBLEND_SRCALPHA);
+pd3dDevice->SetRenderState(D3DRENDERSTATE_DESTBLEND, D3DBLEND_INVSRCALPHA);
+pd3dDevice->DrawPrimitive(D3DPT_TRIANGLELIST, D3DFVF_XYZRHW | D3DFVF_DIFFUSE | D3DFVF_TEX1, tri, 3, 0);
+pd3dDevice->EndScene();
+pd3dDevice->Present(NULL, NULL, NULL, NULL);
+"""
+
+#: a small GL trace: COMBINE modulate on unit 0, then a blended untextured triangle; two frames
+GL_TRACE = """\
+tvRenderTarget(16, 16);
+GLuint tex;
+glGenTextures(1, &tex);
+glBindTexture(GL_TEXTURE_2D, tex);
+glTexImage2D(GL_TEXTURE_2D, 0, GL_RGBA, 2, 2, 0, GL_RGBA, GL_UNSIGNED_BYTE,
+             { 255, 0, 0, 128,   0, 255, 0, 64,
+               0, 0, 255, 192,   255, 255, 255, 255 });
+glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
+glMatrixMode(GL_PROJECTION);
+glLoadIdentity();
+glOrtho(0, 1, 0, 1, -1, 1);
+glMatrixMode(GL_MODELVIEW);
+glLoadIdentity();
+glClearColor(0.0, 0.0, 0.25, 1.0);
+glClear(GL_COLOR_BUFFER_BIT);
+SwapBuffers();
+glClear(GL_COLOR_BUFFER_BIT);
+glActiveTexture(GL_TEXTURE0);
+glEnable(GL_TEXTURE_2D);
+glTexEnvi(GL_TEXTURE_ENV, GL_TEXTURE_ENV_MODE, GL_COMBINE);
+glTexEnvi(GL_TEXTURE_ENV, GL_COMBINE_RGB, GL_MODULATE);
+glTexEnvi(GL_TEXTURE_ENV, GL_SOURCE0_RGB, GL_TEXTURE);
+glTexEnvi(GL_TEXTURE_ENV, GL_SOURCE1_RGB, GL_PRIMARY_COLOR);
+glTexEnvi(GL_TEXTURE_ENV, GL_COMBINE_ALPHA, GL_REPLACE);
+glTexEnvi(GL_TEXTURE_ENV, GL_SOURCE0_ALPHA, GL_TEXTURE);
+glBegin(GL_QUADS);
+glColor4f(1.0, 0.5, 1.0, 1.0);
+glTexCoord2f(0, 0); glVertex2f(0, 0);
+glTexCoord2f(1, 0); glVertex2f(1, 0);
+glTexCoord2f(1, 1); glVertex2f(1, 1);
+glTexCoord2f(0, 1); glVertex2f(0, 1);
+glEnd();
+glEnable(GL_BLEND);
+glBlendFunc(GL_SRC_ALPHA, GL_ONE_MINUS_SRC_ALPHA);
+glDisable(GL_TEXTURE_2D);
+glBegin(GL_TRIANGLES);
+glColor4f(1.0, 1.0, 0.0, 0.5);
+glVertex2f(0, 0); glVertex2f(0.75, 0); glVertex2f(0, 0.75);
+glEnd();
+SwapBuffers();
+"""
+
+
+def write_traces(folder):
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / "quad_d3d.trace").write_text(D3D_TRACE)
+    (folder / "quad_gl.trace").write_text(GL_TRACE)
+    return folder
+
+
+def test_run_update_pass_alter_fail_restore(tmp_path, monkeypatch):
+    import io
+    import tracevm.api as tv
+
+    monkeypatch.chdir(tmp_path)
+    folder = write_traces(tmp_path / "traces")
+    (folder / "expectations.toml").write_text(
+        '# golden images of the tool tests\n'
+        '["quad_gl.trace"]\n'
+        'frame.0 = { mode = "exact" }\n'
+        'frame.last = { mode = "max_abs", limit = 1 }   # tolerance kept by --update\n'
+        'call.29 = { mode = "rms", limit = 0.5 }\n')
+    out = io.StringIO()
+    run = golden.run_tests([str(folder)], update=True, add_missing=True, stream=out, tty=False)
+    assert run.ok, out.getvalue()
+    assert run.counts() == {"updated": 4}
+    text = (folder / "expectations.toml").read_text()
+    assert text.startswith("# golden images of the tool tests\n") and "# tolerance kept" in text
+    assert '["quad_d3d.trace"]' in text and text.count("sha256") == 2
+    assert sorted(os.listdir(folder / "golden")) == [
+        "quad_d3d.frame.last.png", "quad_gl.call.29.png", "quad_gl.frame.0.png", "quad_gl.frame.last.png"]
+    # the goldens are the renders
+    r = tv.run(str(folder / "quad_gl.trace"))
+    assert (imagecmp.load_png(str(folder / "golden" / "quad_gl.frame.last.png")) == r.image).all()
+    assert (imagecmp.load_png(str(folder / "golden" / "quad_gl.frame.0.png")) == r.frames[0]).all()
+    assert not (imagecmp.load_png(str(folder / "golden" / "quad_gl.call.29.png")) == r.image).all()
+
+    out = io.StringIO()
+    run = golden.run_tests([str(folder)], stream=out, tty=False)
+    assert run.ok and run.counts() == {"pass": 4}, out.getvalue()
+    lines = out.getvalue().splitlines()
+    assert lines[0].startswith("PASS    traces/quad_gl.trace (") and lines[1].startswith("PASS    traces/quad_d3d")
+    assert lines[-1].startswith("tracevm test: 4 passed in ")
+    assert not (tmp_path / golden.DEFAULT_OUTPUT).exists()
+
+    # alter one golden of each kind: exact (its PNG) and max_abs (3 levels on many pixels)
+    g = folder / "golden" / "quad_d3d.frame.last.png"
+    a = imagecmp.load_png(str(g))
+    a[0:4, 0:4, 0] ^= 0x40
+    imagecmp.save_png(str(g), a)
+    g2 = folder / "golden" / "quad_gl.frame.last.png"
+    b = imagecmp.load_png(str(g2))
+    b[8:, :, 1] = np.clip(b[8:, :, 1].astype(int) + 3, 0, 255).astype(np.uint8)
+    imagecmp.save_png(str(g2), b)
+    out = io.StringIO()
+    run = golden.run_tests([str(folder)], stream=out, tty=False)
+    assert not run.ok and run.counts() == {"fail": 2, "pass": 2}
+    s = out.getvalue()
+    assert "FAIL    traces/quad_d3d.trace" in s and "does not match the recorded sha256" in s
+    assert "px over max_abs 1 (allowed 0)" in s and "report: tracevm-test-output/index.html" in s
+    rep = tmp_path / golden.DEFAULT_OUTPUT
+    for slug in ("quad_d3d.frame.last", "quad_gl.frame.last"):
+        assert sorted(os.listdir(rep / slug)) == ["diff.png", "expected.png", "obtained.png"]
+    assert (imagecmp.load_png(str(rep / "quad_d3d.frame.last" / "expected.png")) == a).all()
+    d = imagecmp.load_png(str(rep / "quad_d3d.frame.last" / "diff.png"))
+    assert (d[0:4, 0:4, 0] > 128).all() and (d[0:4, 0:4, 1] == 0).all() and (d[8:, 8:, 0] < 128).all()
+    html = (rep / "index.html").read_text()
+    assert "quad_d3d.trace::frame.last" in html and "quad_gl.trace::frame.last" in html
+    assert html.count("<figure>") >= 6
+
+    # cmd_test: exit 1 now; --update restores; then exit 0 and the stale report is gone
+    import argparse
+    p = argparse.ArgumentParser()
+    golden.add_test_arguments(p)
+    assert golden.cmd_test(p.parse_args([str(folder), "-q"])) == 1
+    assert golden.cmd_test(p.parse_args([str(folder), "--update", "-q"])) == 0
+    assert golden.cmd_test(p.parse_args([str(folder)])) == 0
+    assert not (rep / "quad_d3d.frame.last").exists()
+    assert "0 failed" not in (rep / "index.html").read_text()  # rewritten as a passing report
+    assert "4 passed" in (rep / "index.html").read_text()
+
+
+def test_labels_errors_and_bad_keys(tmp_path, monkeypatch):
+    import io
+
+    monkeypatch.chdir(tmp_path)
+    folder = write_traces(tmp_path / "t")
+    (folder / "bad.trace").write_text("glBegin(GL_TRIANGLES;\n")
+    (folder / "expectations.toml").write_text(
+        '["quad_d3d.trace"]\nskip = "not today"\n'
+        '["quad_gl.trace"]\nbroken = "known bad"\nframe.last = { mode = "exact", sha256 = "ab" }\n'
+        'frame.9 = { mode = "exact", sha256 = "ab" }\n'
+        '["bad.trace"]\n'
+        '["missing.trace"]\n')
+    out = io.StringIO()
+    run = golden.run_tests([str(folder)], stream=out, tty=False)
+    c = run.counts()
+    assert c == {"skip": 1, "xfail": 2, "error": 2}, out.getvalue()
+    s = out.getvalue()
+    assert "bad.trace:1:" in s and "error" in s           # the parser's diagnostic, with position
+    assert "missing.trace not found" in s
+    assert "frame.9: the trace presents 2 frame(s)" in s
+    assert not run.ok

@@ -60,7 +60,7 @@ def test_text_grouped_by_draw_with_final_line():
     assert "  depth test: z 0.5000 lequal stored 1.0000 -> passed" in lines
     assert "  blend: out = src * src_alpha + dst * one_minus_src_alpha" in lines
     assert "  write: (128, 64, 32, 255)" in lines
-    assert "      primary: (1.0000, 0.5000, 0.2500, 1.0000) = (255, 128, 64, 255)" in lines
+    assert "      primary:   (1.0000, 0.5000, 0.2500, 1.0000) = (255, 128, 64, 255)" in lines
     assert lines[-1] == "final: pixel (3, 4) = (192, 160, 143, 191) written by draw #20"
 
 

@@ -113,6 +113,13 @@ class CallSet:
         when the caller knows better than the name, e.g. a glCallList that drew)."""
         return self.contains(call_no, call_kinds(name, is_draw))
 
+    def selects_frame_end(self, call_no: int) -> bool:
+        """True if a ``frame`` range (``frame``, ``N-M/frame``) selects the frame that ends
+        at ``call_no``. Frame ends come from the observer's ``on_frame``, since a
+        ``tvPresent`` is a host call and never reaches ``on_call``."""
+        return any(r.kind == "frame" and r.contains(call_no, frozenset({"frame"}))
+                   for r in self.ranges)
+
     @property
     def last(self) -> Optional[int]:
         """The largest call number the set can select (None if open-ended)."""
@@ -170,7 +177,8 @@ def _parse_range(tok: str) -> CallRange:
 class SnapshotWriter:
     """Observer for ``run --snapshot CALLSET DIR``: writes the colour buffer after every
     selected call as ``DIR/call_NNNNNN.png`` (apitrace's dump-images names images by call
-    number too). ``written`` lists the paths in order."""
+    number too), and each frame a ``frame`` range selects as ``DIR/frame_NNNN.png``.
+    ``written`` lists the paths in order."""
 
     def __init__(self, callset: CallSet, out_dir: str):
         self.callset = callset
@@ -179,14 +187,23 @@ class SnapshotWriter:
         self._draw_call: Optional[int] = None
         os.makedirs(out_dir, exist_ok=True)
 
+    def _save(self, name, img):
+        from .imagecmp import save_png  # local: keeps the call-set parser import-light
+
+        path = os.path.join(self.out_dir, name)
+        save_png(path, img)
+        self.written.append(path)
+
     def on_draw(self, call_no, draw, device):
         self._draw_call = call_no
 
+    def on_frame(self, frame_no, call_no, image):
+        if self.callset.selects_frame_end(call_no):
+            self._save(f"frame_{frame_no:04d}.png", image)
+
     def on_call(self, call_no, name, args, span, device):
         is_draw = self._draw_call == call_no or None
-        if not self.callset.contains_call(call_no, name, is_draw):
-            return
-        from .imagecmp import save_png  # local: keeps the call-set parser import-light
-        path = os.path.join(self.out_dir, f"call_{call_no:06d}.png")
-        save_png(path, device.backend.read())
-        self.written.append(path)
+        # frame ranges are served by on_frame (tvPresent never comes through here)
+        kinds = call_kinds(name, is_draw) - {"frame"}
+        if self.callset.contains(call_no, kinds):
+            self._save(f"call_{call_no:06d}.png", device.backend.read())

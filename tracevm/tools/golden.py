@@ -254,11 +254,10 @@ class Expectations:
             return
         tbl = tomlkit.table()
         kind, idx = key.split(".", 1)
-        sub = tomlkit.table(is_super_table=True)
         it = tomlkit.inline_table()
         it["mode"] = mode
-        sub[idx] = it
-        tbl[kind] = sub
+        # A dotted key keeps the entry inside the trace's table: frame.last = {...}
+        tbl.add(tomlkit.key([kind, idx]), it)
         self.doc[trace] = tbl
         self.dirty = True
 
@@ -281,15 +280,15 @@ class Expectations:
             changed = True
         tbl = self.doc[entry.trace]
         kind, idx = entry.key.split(".", 1)
-        if kind not in tbl:
-            tbl[kind] = tomlkit.table(is_super_table=True)
-        sub = tbl[kind]
-        if idx not in sub:
+        if kind not in tbl or idx not in tbl[kind]:
             it = tomlkit.inline_table()
             it["mode"] = entry.mode
-            sub[idx] = it
+            if kind not in tbl:
+                tbl.add(tomlkit.key([kind, idx]), it)
+            else:
+                tbl[kind][idx] = it
             self.dirty = True
-        ent = sub[idx]
+        ent = tbl[kind][idx]
         if entry.mode == "exact" and ent.get("sha256") != digest:
             ent["sha256"] = digest
             self.dirty = True

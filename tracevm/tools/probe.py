@@ -28,7 +28,7 @@ from ..errors import TraceError
 _COORD_KEYS = {"coords", "coord", "uv", "st", "str", "stq", "lod", "level", "z", "stored",
                "depth", "w", "q", "x", "y", "position", "pos", "derivs", "du", "dv",
                "offset", "bump", "weight", "weights", "bary", "window", "screen", "rhw", "fog",
-               "u", "v", "s", "t", "r", "lscale", "loffset", "scale", "frac"}
+               "u", "v", "s", "t", "r", "inv_w", "primitive", "lscale", "loffset", "scale", "frac"}
 _SKIP_KEYS = {"kind", "draw"}
 
 
@@ -52,9 +52,11 @@ def _is_num(v) -> bool:
 
 def fmt_field(key: str, v) -> str:
     """One event field: colours as floats + ints, coordinates as floats, the rest as is."""
+    if isinstance(v, (np.ndarray, np.generic)):
+        v = v.tolist()
     if isinstance(v, bool) or isinstance(v, str) or v is None:
         return str(v)
-    ck = key.lower()
+    ck = str(key).lower()
     coordish = ck in _COORD_KEYS or any(ck.startswith(c + "_") or ck.endswith("_" + c)
                                         for c in ("coords", "uv", "lod", "z"))
     if _is_num(v):
@@ -72,8 +74,14 @@ def fmt_field(key: str, v) -> str:
             return "; ".join(" ".join(f"{k}={fmt_field(k, y)}" for k, y in x.items()) for x in v)
         return "(" + ", ".join(fmt_field(key, x) for x in v) + ")"
     if isinstance(v, dict):
-        return " ".join(f"{k}={fmt_field(k, y)}" for k, y in v.items())
+        # Keys that are indices (coords per unit: {0: (s, t, r)}) keep the parent's kind.
+        return " ".join(f"{k}={fmt_field(key if not isinstance(k, str) or k.isdigit() else k, y)}"
+                        for k, y in v.items())
     return str(v)
+
+
+def _tolist(v):
+    return v.tolist() if isinstance(v, (np.ndarray, np.generic)) else v
 
 
 def _generic(ev: dict, indent: str) -> list:
@@ -89,6 +97,33 @@ def format_event(ev: dict) -> list:
     """Lines of one pixel-history event (known kinds laid out, others generically)."""
     kind = ev.get("kind", "?")
     g = ev.get
+    if kind == "fragment":
+        head = "fragment:"
+        if g("x") is not None and g("y") is not None:
+            head += f" at ({g('x')}, {g('y')})"
+        if g("z") is not None:
+            head += f", z {fmt_float(g('z'))}"
+        if g("inv_w") is not None:
+            head += f", 1/w {fmt_float(g('inv_w'))}"
+        if g("primitive") is not None:
+            head += f", primitive {g('primitive')}"
+        lines = [head]
+        for k in ("primary", "secondary"):
+            if g(k) is not None:
+                lines.append(f"    {k + ':':10s} {fmt_color(_tolist(g(k)))}")
+        coords = g("coords")
+        if isinstance(coords, dict):
+            for u, c in sorted(coords.items(), key=lambda kv: int(kv[0])):
+                lines.append(f"    coords unit {u}: {fmt_field('coords', c)}")
+        elif coords is not None:
+            lines.append(f"    coords: {fmt_field('coords', coords)}")
+        rest = {k: v for k, v in ev.items() if k not in ("kind", "draw", "x", "y", "z", "inv_w",
+                                                          "primitive", "primary", "secondary",
+                                                          "coords")}
+        return lines + _generic(rest, "    ")
+    if kind == "combiner_output":
+        rest = {k: v for k, v in ev.items() if k not in ("kind", "draw", "rgba")}
+        return [f"combiner output: rgba = {fmt_color(_tolist(g('rgba', ())))}"] + _generic(rest, "    ")
     if kind == "texture":
         head = (f"texture unit {g('unit')}: coords {fmt_field('coords', g('coords', ()))}, "
                 f"lod {fmt_field('lod', g('lod', 0.0))}, level {g('level')}, filter {g('filter')}")
@@ -178,11 +213,13 @@ class ProbeReport:
         return f"final: pixel ({self.x}, {self.y}) = {px} written by draw #{self.writer}"
 
     def to_json(self) -> dict:
-        return {"trace": self.trace, "pixel": [self.x, self.y], "frame": self.frame,
+        from .statedump import _jsonable
+
+        return _jsonable({"trace": self.trace, "pixel": [self.x, self.y], "frame": self.frame,
                 "size": list(self.size), "events": self.events, "final": list(self.final),
                 "writer": self.writer,
                 "draws": [{"call": d, "name": self.draw_names.get(d, ""),
-                           "span": self.draw_spans.get(d)} for d in self.draws]}
+                           "span": self.draw_spans.get(d)} for d in self.draws]})
 
 
 def format_report(rep: ProbeReport) -> str:
@@ -251,12 +288,12 @@ def run_probe(trace, x: int, y: int, frame: Optional[int] = None, size=None,
             raise ValueError(f"frame {frame} does not exist (the trace presents "
                              f"{len(frames)} frame(s))")
         image = np.asarray(frames[frame])
-        lo = tr.frame_ends[frame - 1] if frame > 0 and frame - 1 < len(tr.frame_ends) else -1
+        lo = tr.frame_ends[frame - 1] if frame > 0 and frame - 1 < len(tr.frame_ends) else 0
         hi = tr.frame_ends[frame] if frame < len(tr.frame_ends) else None
     elif frames:
         frame = len(frames) - 1
         image = np.asarray(res.image)
-        lo = tr.frame_ends[frame - 1] if frame > 0 and frame - 1 < len(tr.frame_ends) else -1
+        lo = tr.frame_ends[frame - 1] if frame > 0 and frame - 1 < len(tr.frame_ends) else 0
         hi = tr.frame_ends[frame] if frame < len(tr.frame_ends) else None
     else:
         image = np.asarray(res.image)
@@ -264,8 +301,11 @@ def run_probe(trace, x: int, y: int, frame: Optional[int] = None, size=None,
     h, w = image.shape[:2]
     if not (0 <= x < w and 0 <= y < h):
         raise ValueError(f"pixel ({x}, {y}) is outside the {w}x{h} render target")
+    # Frame N holds the draws between the frame ends: a Present call has the number of
+    # the call itself, a tvPresent (a host call, unnumbered) that of the next API call, so
+    # both bound the frame as [end of N-1, end of N).
     events = [e for e in probe.events
-              if e.get("draw", 0) > lo and (hi is None or e.get("draw", 0) <= hi)]
+              if e.get("draw", 0) >= lo and (hi is None or e.get("draw", 0) < hi)]
     writes = [e for e in events if e.get("kind") == "write"]
     writer = writes[-1].get("draw") if writes else None
     final = tuple(int(v) for v in image[y, x])

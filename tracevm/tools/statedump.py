@@ -73,8 +73,10 @@ class StateCollector:
         self.draws = 0
         self._pending: list = []
         self._taken: set = set()
+        self._device = None
 
     def on_draw(self, call_no, draw, device):
+        self._device = device
         idx = self.draws
         self.draws += 1
         if self.callset is not None and not self.callset.contains(call_no, {"draw"}):
@@ -90,15 +92,23 @@ class StateCollector:
         self._taken.add(call_no)
 
     def on_frame(self, frame_no, call_no, image):
+        if self.callset is not None and self.callset.selects_frame_end(call_no) \
+                and call_no not in self._taken:
+            dev = self._device
+            if dev is not None:
+                self.snapshots.append(Snapshot(call=call_no, name=f"(end of frame {frame_no})",
+                                               frame=frame_no, state=_jsonable(dev.state_snapshot())))
+                self._taken.add(call_no)
         self.frame = frame_no + 1
 
     def on_call(self, call_no, name, args, span, device):
+        self._device = device
         for s in self._pending:
             s.name = name
         self._pending.clear()
         if self.callset is None or call_no in self._taken:
             return
-        if self.callset.contains(call_no, call_kinds(name, is_draw=False)):
+        if self.callset.contains(call_no, call_kinds(name, is_draw=False) - {"frame"}):
             self.snapshots.append(Snapshot(
                 call=call_no, name=name, span=str(span) if span is not None else None,
                 frame=self.frame, state=_jsonable(device.state_snapshot())))
