@@ -120,9 +120,9 @@ def test_diff_snapshot_lists_and_text():
     assert paths["state.stages[1].D3DTSS_ALPHAOP"] == ("D3DTOP_ADDSIGNED", "D3DTOP_ADDSIGNED2X")
     assert res["pairs"][1]["diffs"] == []
     text = statedump.format_diff(res, "a.trace", "b.trace")
-    assert "draw #0: call 10 (a.trace:5:1) | call 11" in text
+    assert "draw 0: call 10 (a.trace:5:1) | call 11" in text
     assert "  state.stages[1].D3DTSS_ALPHAOP: D3DTOP_ADDSIGNED -> D3DTOP_ADDSIGNED2X" in text
-    assert "draw #1: call 20 | call 21: identical" in text
+    assert "draw 1: call 20 | call 21: identical" in text
     assert "only in b.trace: 1 more at calls 31" in text
     assert text.splitlines()[-1] == "1 of 2 matching snapshot(s) differ"
 
@@ -141,3 +141,92 @@ def test_cross_api_diff_compares_programs_in_neutral_names():
     gl.raster = ["blend: out = src * src.a + dst * 1"]
     res = statedump.diff_snapshot_lists([d3d], [gl])
     assert res["pairs"][0]["diffs"] == [["raster.blend: out", "src * src.a + dst * 0", "src * src.a + dst * 1"]]
+
+
+# ---------------------------------------------------------------- end to end (tracevm.api)
+
+import argparse  # noqa: E402
+
+from test_golden import D3D_TRACE, GL_TRACE  # noqa: E402
+
+
+def _args(add, argv):
+    p = argparse.ArgumentParser()
+    add(p)
+    return p.parse_args(argv)
+
+
+def test_collect_d3d_at_draws(tmp_path):
+    t = tmp_path / "a.trace"
+    t.write_text(D3D_TRACE)
+    snaps = statedump.collect(str(t))
+    assert [s.draw for s in snaps] == [0, 1]
+    assert all(s.name == "DrawPrimitive" for s in snaps)
+    s0, s1 = snaps
+    assert s0.state["stages"][0]["D3DTSS_COLOROP"] == "D3DTOP_MODULATE"
+    assert s0.state["stages"][1]["D3DTSS_ALPHAARG1"] == "D3DTA_TEXTURE | D3DTA_COMPLEMENT"
+    assert s1.state["stages"][1]["D3DTSS_COLOROP"] == "D3DTOP_DISABLE"
+    assert s1.state["render_states"]["D3DRENDERSTATE_SRCBLEND"] == "D3DBLEND_SRCALPHA"
+    assert "4x4 A8R8G8B8" in s0.state["textures"][0]
+    assert s0.program[3] == "stage 1: alpha = clamp(tex1.a' + cur.a - 0.5)"
+    assert s1.raster[0] == "blend: out = src * src.a + dst * src.a'"
+    assert s0.span.endswith("a.trace:32:1")
+
+
+def test_dump_state_command_text_json_and_calls(tmp_path, capsys):
+    t = tmp_path / "g.trace"
+    t.write_text(GL_TRACE)
+    assert statedump.cmd_dump_state(_args(statedump.add_dump_state_arguments, [str(t), "--state"])) == 0
+    out = capsys.readouterr().out
+    assert out.count("=== call ") == 2
+    assert "(draw 0, frame 1) ===" in out       # the first frame is only a clear
+    assert "      GL_TEXTURE_ENV_MODE" in out and "= GL_COMBINE" in out
+    assert "  unit 0: rgb   = clamp(tex0.rgb * primary.rgb)" in out
+    assert "units 1, 2, 3, 4, 5, 6, 7: texturing disabled" in out
+    assert statedump.cmd_dump_state(_args(statedump.add_dump_state_arguments,
+                                          [str(t), "--state", "--json", "--calls", "0-3,frame"])) == 0
+    doc = json.loads(capsys.readouterr().out)
+    calls = [s["call"] for s in doc["snapshots"]]
+    assert calls[:4] == [0, 1, 2, 3] and len(calls) == 6      # 4 calls and 2 frame ends
+    assert doc["snapshots"][1]["state"]["units"][0]["bindings"]
+    assert doc["snapshots"][4]["name"] == "(end of frame 0)"
+    assert statedump.cmd_dump_state(_args(statedump.add_dump_state_arguments,
+                                          [str(t), "--calls", "0-100/draw", "--json"])) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert [s["draw"] for s in doc["snapshots"]] == [0, 1]
+    assert statedump.cmd_dump_state(_args(statedump.add_dump_state_arguments, [str(t), "--calls", "x-"])) == 2
+    assert "bad call set element" in capsys.readouterr().err
+    bad = tmp_path / "bad.trace"
+    bad.write_text("glFoo(1);\n")
+    assert statedump.cmd_dump_state(_args(statedump.add_dump_state_arguments, [str(bad)])) == 1
+    assert "bad.trace:1:1: error:" in capsys.readouterr().err
+
+
+def test_diff_state_command(tmp_path, capsys):
+    a = tmp_path / "a.trace"
+    b = tmp_path / "b.trace"
+    a.write_text(D3D_TRACE)
+    b.write_text(D3D_TRACE.replace("D3DTSS_ALPHAOP, D3DTOP_ADDSIGNED)", "D3DTSS_ALPHAOP, D3DTOP_ADDSIGNED2X)"))
+    assert statedump.cmd_diff_state(_args(statedump.add_diff_state_arguments, [str(a), str(b)])) == 0
+    out = capsys.readouterr().out
+    assert "  state.stages[1].D3DTSS_ALPHAOP: D3DTOP_ADDSIGNED -> D3DTOP_ADDSIGNED2X" in out
+    assert "  combiner.stage 1: alpha: clamp(tex1.a' + cur.a - 0.5) -> clamp((tex1.a' + cur.a - 0.5) * 2)" in out
+    # draw 1 disables stage 1: the programs agree, only the (unused) stage state differs
+    lines = out.splitlines()
+    i = next(k for k, ln in enumerate(lines) if ln.startswith("draw 1: call"))
+    assert lines[i + 1] == "  state.stages[1].D3DTSS_ALPHAOP: D3DTOP_ADDSIGNED -> D3DTOP_ADDSIGNED2X"
+    assert lines[i + 2] == "2 of 2 matching snapshot(s) differ"
+    assert statedump.cmd_diff_state(_args(statedump.add_diff_state_arguments,
+                                          [str(a), str(b), "--program-only"])) == 0
+    out = capsys.readouterr().out
+    assert "draw 1: call " in out and ": identical" in out
+    assert out.splitlines()[-1] == "1 of 2 matching snapshot(s) differ"
+    # across APIs the programs are compared in neutral names
+    g = tmp_path / "g.trace"
+    g.write_text(GL_TRACE)
+    assert statedump.cmd_diff_state(_args(statedump.add_diff_state_arguments,
+                                          [str(a), str(g), "--json"])) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["pairs"][0]["cross_api"] is True
+    paths = [d[0] for d in doc["pairs"][0]["diffs"]]
+    assert "combiner.unit 1: alpha" in paths and "combiner.unit 0: rgb" not in paths

@@ -431,6 +431,8 @@ def write_failure_images(out_dir: str, outcome: Outcome) -> str:
     """Write ``obtained.png``, ``expected.png`` and ``diff.png`` of a failure into
     ``out_dir/<slug>/``; returns that folder."""
     d = os.path.join(out_dir, outcome.entry.slug)
+    if outcome.obtained is None and outcome.expected is None:
+        return ""  # a trace error: nothing to show but the message
     os.makedirs(d, exist_ok=True)
     for name in ("obtained.png", "expected.png", "diff.png"):
         p = os.path.join(d, name)
@@ -584,18 +586,19 @@ class Progress:
         self.done += 1
         if self.tty:
             self._clear()
-            if important or not self.quiet:
-                if important:
-                    self.stream.write(line + "\n")
-                    for d in details:
-                        self.stream.write("    " + d + "\n")
+            if important:
+                self._lines(line, details)
             if not self.quiet:
                 self._bar()
         elif important or not self.quiet:
-            self.stream.write(line + "\n")
-            for d in details:
-                self.stream.write("    " + d + "\n")
+            self._lines(line, details)
         self.stream.flush()
+
+    def _lines(self, line, details) -> None:
+        self.stream.write(line + "\n")
+        for d in details:
+            for k, part in enumerate(d.splitlines() or [""]):
+                self.stream.write(("    " if k == 0 else "        ") + part + "\n")
 
     def summary(self, line: str) -> None:
         if self.tty:
@@ -711,7 +714,7 @@ def _run_job(job: Job, update: bool, backend, size, prog) -> list:
     ex = job.expectations
     entries = job.entries
     runnable = [e for e in entries if e.skip is None]
-    outs = [Outcome(e, "skip", f"skip: {e.skip}") for e in entries if e.skip is not None]
+    outs = [Outcome(e, "skip", e.skip) for e in entries if e.skip is not None]
     if not runnable:
         return outs
     path = os.path.join(ex.folder, job.trace)

@@ -374,7 +374,7 @@ def format_diff(result: dict, name_a: str, name_b: str) -> str:
     for p in result["pairs"]:
         where_a = f"call {p['a']}" + (f" ({p['a_span']})" if p["a_span"] else "")
         where_b = f"call {p['b']}" + (f" ({p['b_span']})" if p["b_span"] else "")
-        label = f"draw #{p['draw']}" if p["draw"] is not None else "snapshot"
+        label = f"draw {p['draw']}" if p["draw"] is not None else "snapshot"
         if not p["diffs"]:
             lines.append(f"{label}: {where_a} | {where_b}: identical")
             continue
