@@ -132,3 +132,54 @@ def test_explain_draw_and_pictures(tmp_path):
     assert "RGB: MODULATE" in svg and "alpha: ADD_SIGNED" in svg and "RGB: Passthrough" in svg
     assert "tex1.a&#x27; + cur.a - 0.5" in svg and "out = src * src.a + dst * 0" in svg
     assert svg.count("<rect") >= 7  # background, input, 4 stage boxes, 2 textures, blender
+
+
+# ---------------------------------------------------------------- end to end (tracevm.api)
+
+import argparse  # noqa: E402
+import json  # noqa: E402
+
+from test_golden import D3D_TRACE, GL_TRACE  # noqa: E402
+
+
+def _args(argv):
+    p = argparse.ArgumentParser()
+    explain.add_explain_arguments(p)
+    return p.parse_args(argv)
+
+
+def test_explain_command_d3d(tmp_path, capsys):
+    t = tmp_path / "d.trace"
+    t.write_text(D3D_TRACE)
+    assert explain.cmd_explain(_args([str(t)])) == 0
+    out = capsys.readouterr().out
+    assert out.count("draw at call ") == 2
+    assert "  stage 0: rgb   = clamp(tex0.rgb * diffuse.rgb)" in out
+    assert "  stage 1: alpha = clamp(tex1.a' + cur.a - 0.5)" in out
+    assert "  stage 0: rgb   = diffuse.rgb" in out                 # the second draw
+    assert "  blend:   out = src * src.a + dst * src.a'" in out
+    assert "  tex0 = texture #" in out
+    png = tmp_path / "e.png"
+    assert explain.cmd_explain(_args([str(t), "--call", "0", "-o", str(png)])) == 0
+    out = capsys.readouterr().out
+    assert out.count("draw at call ") == 1 and "tex1.a' + cur.a - 0.5" in out
+    from PIL import Image
+    with Image.open(png) as im:
+        assert im.size[0] > 600
+    assert explain.cmd_explain(_args([str(t), "--call", "100000"])) == 1
+    assert "no draw at or after call 100000" in capsys.readouterr().err
+
+
+def test_explain_command_gl_json_svg(tmp_path, capsys):
+    t = tmp_path / "g.trace"
+    t.write_text(GL_TRACE)
+    svg = tmp_path / "e.svg"
+    assert explain.cmd_explain(_args([str(t), "--json", "-o", str(svg)])) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert [d["api"] for d in doc["draws"]] == ["gl", "gl"]
+    first = doc["draws"][0]["lines"]
+    assert "unit 0: rgb   = clamp(tex0.rgb * primary.rgb)" in first
+    assert "unit 0: alpha = tex0.a" in first
+    assert "blend:   out = src * src.a + dst * src.a'" in doc["draws"][1]["lines"]
+    text = svg.read_text()
+    assert text.startswith("<svg") and "blender / output merger" in text   # the last draw

@@ -73,3 +73,81 @@ def test_final_line_variants_and_json():
     assert doc["writer"] == 20 and doc["final"] == [192, 160, 143, 191]
     assert [d["call"] for d in doc["draws"]] == [12, 20]
     assert doc["events"][2]["kind"] == "stage"
+
+
+# ---------------------------------------------------------------- end to end (tracevm.api)
+
+import argparse  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+from test_golden import D3D_TRACE, GL_TRACE  # noqa: E402
+
+
+def _run(tmp_path, text, name):
+    import tracevm.api as tv
+    t = tmp_path / name
+    t.write_text(text)
+    return str(t), tv.run(str(t))
+
+
+def _u8(v):
+    return int(round(min(max(v, 0.0), 1.0) * 255))
+
+
+def test_probe_matches_render_d3d(tmp_path):
+    path, res = _run(tmp_path, D3D_TRACE, "d.trace")
+    # (2, 2) is under both draws: the textured quad, then the blended triangle
+    rep = P.run_probe(path, 2, 2)
+    assert rep.final == tuple(int(v) for v in res.image[2, 2])
+    assert len(rep.draws) == 2 and rep.writer == rep.draws[-1]
+    ev = rep.events
+    kinds = [e["kind"] for e in ev]
+    assert kinds.count("write") == 2 and "blend" in kinds and kinds.count("texture") == 2
+    tex0 = next(e for e in ev if e["kind"] == "texture" and e["unit"] == 0)
+    # texel (0, 0) of the 4x4 texture: 0x80FF0000
+    assert [_u8(c) for c in tex0["value"]] == [255, 0, 0, 128]
+    st = [e for e in ev if e["kind"] == "stage" and e["draw"] == rep.draws[0]]
+    frag = next(e for e in ev if e["kind"] == "fragment")
+    # stage 0 modulates texture by diffuse; stage 1 alpha = tex.a' + cur.a - 0.5
+    assert st[0]["rgb"][0] == pytest.approx(tex0["value"][0] * frag["primary"][0], abs=1e-6)
+    a1 = st[1]["alpha"][0] if isinstance(st[1]["alpha"], list) else st[1]["alpha"]
+    assert a1 == pytest.approx(min(max((1 - tex0["value"][3]) + st[0]["alpha"] - 0.5, 0), 1), abs=1e-6)
+    first_write = [e for e in ev if e["kind"] == "write"][0]["rgba8"]
+    assert first_write == [_u8(v) for v in list(st[1]["rgb"]) + [a1]]
+    blend = next(e for e in ev if e["kind"] == "blend")
+    assert [_u8(v) for v in blend["dst"]] == first_write
+    assert [_u8(v) for v in blend["result"]] == list(rep.final)
+    text = P.format_report(rep)
+    assert text.splitlines()[-1] == f"final: pixel (2, 2) = {tuple(rep.final)} written by draw #{rep.writer}"
+    assert "  stage 1 [D3D stage 1]:" in text
+    # a pixel the triangle does not reach is written by the quad alone
+    rep2 = P.run_probe(path, 14, 14)
+    assert rep2.draws == [rep.draws[0]] and rep2.final == tuple(int(v) for v in res.image[14, 14])
+
+
+def test_probe_gl_frames_and_command(tmp_path, capsys):
+    path, res = _run(tmp_path, GL_TRACE, "g.trace")
+    assert len(res.frames) == 2
+    rep0 = P.run_probe(path, 3, 12, frame=0)      # the first frame is only a clear
+    assert rep0.events == [] and rep0.writer is None
+    assert rep0.final == tuple(int(v) for v in res.frames[0][12, 3])
+    rep = P.run_probe(path, 3, 12)                # default: the last frame
+    assert rep.frame == 1 and len(rep.draws) == 2
+    assert rep.final == tuple(int(v) for v in res.frames[1][12, 3])
+    writes = [e for e in rep.events if e["kind"] == "write"]
+    assert tuple(writes[-1]["rgba8"]) == rep.final
+    p = argparse.ArgumentParser()
+    P.add_probe_arguments(p)
+    assert P.cmd_probe(p.parse_args([path, "--pixel", "3,12"])) == 0
+    out = capsys.readouterr().out
+    assert out.startswith("pixel (3, 12) of frame 1 in ")
+    assert "  stage 0 [GL unit 0 (COMBINE)]:" in out and "  blend: out = src * src_alpha" in out
+    assert P.cmd_probe(p.parse_args([path, "--pixel", "3,12", "--json"])) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["final"] == list(rep.final) and doc["writer"] == rep.writer
+    assert P.cmd_probe(p.parse_args([path, "--pixel", "99,1"])) == 1
+    assert "outside the 16x16 render target" in capsys.readouterr().err
+    assert P.cmd_probe(p.parse_args([path, "--pixel", "1,1", "--frame", "5"])) == 1
+    assert "frame 5 does not exist" in capsys.readouterr().err
+    assert P.cmd_probe(p.parse_args([path, "--pixel", "1x1"])) == 2
