@@ -30,7 +30,10 @@ W = H = 8
 def gl():
     if not OK:
         pytest.skip(f"no headless OpenGL: {WHY}")
-    b = GLBackend()
+    # llvmpipe, Mesa's default: its fill rule is top-left in memory order, which the
+    # backend's y-flipped D3D target turns into D3D's rule (softpipe breaks exact ties on
+    # vertical edges differently, see docs/GL_BACKEND.md)
+    b = GLBackend(driver="llvmpipe")
     yield b
     b.close()
 

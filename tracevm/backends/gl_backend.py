@@ -599,15 +599,13 @@ class GLBackend(Backend):
             from ..pipeline import vertex as vx
         except ImportError:
             self._fail("D3D lighting needs tracevm.pipeline.vertex, which is not available", call)
-        fn = getattr(vx, "light_vertices", None) or getattr(vx, "d3d_light", None) \
-            or getattr(vx, "light_d3d", None)
+        fn = getattr(vx, "light_d3d", None)
         if fn is None:
-            self._fail("D3D lighting: tracevm.pipeline.vertex exposes no lighting function", call)
-        diffuse, specular = fn(call)
+            self._fail("D3D lighting: tracevm.pipeline.vertex exposes no light_d3d", call)
+        # light_d3d(vertices, vertex_state) -> (diffuse (n, 4), specular (n, 4)) in [0, 1]
+        diffuse, specular = fn(call.vertices, call.vertex_state)
         diffuse = np.asarray(diffuse, np.float32)
         specular = np.asarray(specular, np.float32)
-        if diffuse.shape[0] == 4 and diffuse.shape[-1] != 4:  # (4, n) planes
-            diffuse, specular = diffuse.T, specular.T
         return (np.ascontiguousarray(diffuse), np.ascontiguousarray(specular[:, :3]))
 
     # -- textures and texture environments
@@ -678,6 +676,8 @@ class GLBackend(Backend):
         for name, value in texenv.items():
             if name == "GL_TEXTURE_LOD_BIAS":
                 continue   # sampler state (TextureUnit.lod_bias), see _bind_texture
+            if name == "GL_BUMP_ROT_MATRIX_ATI":
+                continue   # glTexBumpParameter state, only read by BUMP_ENVMAP_ATI (rejected below)
             try:
                 pname = self._e(name)
             except AttributeError:

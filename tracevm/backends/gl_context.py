@@ -204,6 +204,10 @@ class GLContext:
         st = _egl_display
         if st["dpy"] is not None and driver is not None and driver != st["driver"]:
             if st["users"]:
+                # backends dropped but held by a reference cycle close when collected
+                import gc
+                gc.collect()
+            if st["users"]:
                 raise GLUnavailable(
                     f"the EGL display is open with GALLIUM_DRIVER={st['driver']}; close the other "
                     f"gl backends before asking for {driver}")
