@@ -166,7 +166,9 @@ class TraceItem(pytest.Item):
         return super().repr_failure(excinfo, style)
 
     def reportinfo(self):
-        return self.path, None, f"{self.path.name}::{self.entry.key}"
+        # The domain must not be a suffix of the node id, or pytest's verbose line turns
+        # the dots of "quad.trace::frame.last" into "::".
+        return self.path, 0, f"trace {self.path.name} {self.entry.key}"
 
 
 @pytest.fixture
