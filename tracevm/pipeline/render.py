@@ -91,11 +91,15 @@ class _Draw:
         lay = self.layout
         primary = np.empty((4, n), np.float32)
         secondary = np.empty((4, n), np.float32)
-        for ch in range(4):
-            primary[ch] = val(ch)
-            secondary[ch] = val(4 + ch)
-        np.clip(primary, 0.0, 1.0, out=primary)
-        np.clip(secondary, 0.0, 1.0, out=secondary)
+        for plane, c0 in ((primary, 0), (secondary, 4)):
+            for ch in range(4):
+                v = val(c0 + ch)
+                if isinstance(v, float):
+                    plane[ch] = min(max(v, 0.0), 1.0)
+                else:
+                    # interpolation can overshoot [0, 1] by rounding
+                    np.minimum(v, 1.0, out=plane[ch])
+                    np.maximum(plane[ch], 0.0, out=plane[ch])
         if self.precision == "unorm8":
             quantize8(primary, out=primary)
             quantize8(secondary, out=secondary)
@@ -191,55 +195,96 @@ class _Draw:
                 merge_layer(color, depth, pix[sel], rgba[:, sel], z[sel], rs, probe, pj)
 
     # -- triangles ----------------------------------------------------------------------
+    def _to_screen(self, pos, tris_v, clipped):
+        """Screen xs, ys, zs, invw (T, 3) of triangle corners; per vertex when nothing was
+        clipped (fewer divides), per corner otherwise."""
+        if not clipped:
+            sv = self.screen_v
+            return tuple(a[tris_v] for a in sv)
+        T = pos.shape[0]
+        return tuple(a.reshape(T, 3) for a in self.smap.apply(pos.reshape(-1, 4)))
+
+    @property
+    def screen_v(self):
+        if getattr(self, "_screen_v", None) is None:
+            w = self.clip[:, 3]
+            ok = w > 0
+            c = np.where(ok[:, None], self.clip, 1.0)
+            self._screen_v = self.smap.apply(c)
+        return self._screen_v
+
     def triangles(self, tris_v, prov_v, eflags):
         """tris_v: (T, 3) vertex ids, prov_v: (T,) provoking vertex ids."""
         call = self.call
         rs = call.raster
         lay = self.layout
-        pos = self.clip[tris_v]
-        attr = self.table[tris_v]
+        # Columns the combiner reads; a column equal at every vertex of the draw stays
+        # constant through flat shading, clipping and interpolation, so only the varying
+        # ones are carried per corner and interpolated.
+        ccols = list(range(8)) + [c for u in self.used for c in range(lay.tex[u], lay.tex[u] + 4)]
+        outline = rs.fill in ("wireframe", "point")
+        table = self.table
+        first = table[0]
+        var = ~(table == first[None, :]).all(axis=0)
+        if lay.back:
+            fb_ = var[0:8] | var[8:16] | (first[0:8] != first[8:16])
+            var[0:8] = fb_
+            var[8:16] = fb_
+        if outline:
+            cols = list(range(lay.K))             # the line path reads whole rows
+        else:
+            cols = [c for c in ccols if var[c]]
+            if lay.back:
+                cols += [c + 8 for c in cols if c < 8]
+        colmap = {c: k for k, c in enumerate(cols)}
+        sub = table[:, cols]
+        attr = sub[tris_v]
         if rs.shade == "flat":
-            cc = lay.color_cols
-            attr[:, :, cc] = self.table[prov_v][:, None, cc]
-        pos, attr, src, edges = clipmod.clip_triangles(pos, attr, self.planes, eflags)
-        if pos.shape[0] == 0:
-            return
-        xs, ys, zs, invw = self.smap.apply(pos.reshape(-1, 4))
-        T = pos.shape[0]
-        xs, ys, zs, invw = (a.reshape(T, 3) for a in (xs, ys, zs, invw))
+            fc = [colmap[c] for c in lay.color_cols if c in colmap]
+            if fc:
+                attr[:, :, fc] = sub[prov_v][:, None, fc]
+        pv_in = clipmod.inside_points(self.clip, self.planes)
+        clipped = not pv_in.all()
+        pos = None
+        src = np.arange(tris_v.shape[0])
+        edges = eflags
+        if clipped:
+            pos = self.clip[tris_v]
+            pos, attr, src, edges = clipmod.clip_triangles(pos, attr, self.planes, eflags)
+            if pos.shape[0] == 0:
+                return
+        xs, ys, zs, invw = self._to_screen(pos, tris_v, clipped)
         area = raster.signed_area(xs, ys)
         if lay.back:
             # GL two-sided lighting: back faces take the back colours (GL 1.5 §2.14.1)
             front_cw = getattr(rs, "front_face", "cw") == "cw"
             back = (area > 0) != front_cw
-            attr[back, :, 0:8] = attr[back, :, 8:16]
-        keep = raster.keep_after_cull(area, rs.cull)
-        if rs.fill in ("wireframe", "point"):
+            if back.any():
+                for c in range(8):
+                    if c in colmap:
+                        attr[back, :, colmap[c]] = attr[back, :, colmap[c + 8]]
+        if outline:
+            keep = raster.keep_after_cull(area, rs.cull)
             self.polygon_outline(xs, ys, zs, invw, attr, edges, keep, src)
             return
-        self.fill(xs, ys, zs, invw, attr, src)
+        const = {c: float(first[c]) for c in ccols if not var[c]}
+        front = [c for c in cols if c < 8 or c >= (16 if lay.back else 8)]
+        self.fill(xs, ys, zs, invw, attr[:, :, [colmap[c] for c in front]], front, const, src)
 
-    def fill(self, xs, ys, zs, invw, attr, src):
+    def fill(self, xs, ys, zs, invw, A, vcols, const, src):
+        """A: (T, 3, len(vcols)) corner values of the varying columns ``vcols``."""
         fb = self.fb
         lay = self.layout
-        K = lay.K
-        cols = 8 + 4 * len(self.used)
-        ccols = list(range(8)) + [c for u in self.used for c in range(lay.tex[u], lay.tex[u] + 4)]
-        A = attr[:, :, ccols]                       # (T, 3, cols) the columns the combiner reads
-        first = A.reshape(-1, A.shape[2])[0]
-        varying = ~np.all(A == first[None, None, :], axis=(0, 1))
         persp = not np.all(invw == invw.flat[0])
-        vcols = np.flatnonzero(varying)
         pl = [zs[:, :, None]]
         if persp:
             pl.append(invw[:, :, None])
-            pl.append(A[:, :, vcols] * invw[:, :, None])
+            pl.append(A * invw[:, :, None])
         else:
-            pl.append(A[:, :, vcols])
+            pl.append(A)
         vals = np.concatenate(pl, axis=2)
         base = 2 if persp else 1
-        colpos = {int(ccols[c]): base + k for k, c in enumerate(vcols)}
-        const = {int(ccols[c]): float(first[c]) for c in np.flatnonzero(~varying)}
+        colpos = {int(c): base + k for k, c in enumerate(vcols)}
         tris = raster.setup(xs, ys, vals, self.smap.c, self.smap.scissor, self.call.raster.cull)
         if tris.count == 0:
             return
@@ -274,7 +319,7 @@ class _Draw:
 
                 def val(col, Vp=Vp, rw=rw, n=n, cache=cache):
                     if col in const:
-                        return np.full(n, const[col], np.float32)
+                        return const[col]
                     v = cache.get(col)
                     if v is None:
                         v = Vp[colpos[col]]
