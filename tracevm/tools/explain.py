@@ -498,21 +498,15 @@ def add_explain_arguments(parser: argparse.ArgumentParser) -> None:
                         help="write the data-flow picture (.png or .svg) of the selected draw "
                              "(default: the last draw)")
     parser.add_argument("--json", action="store_true", help="equations as JSON")
-    if "--size" not in parser._option_string_actions:
-        parser.add_argument("--size", default=None, metavar="WxH")
+    from .golden import add_run_options
+
+    add_run_options(parser)
 
 
-def _run_for(args, observer):
+def _run_for(args, observer, kw):
     import tracevm.api as tv
-    from .golden import parse_size
 
-    kw = {"observer": observer}
-    size = parse_size(getattr(args, "size", None))
-    if size:
-        kw["size"] = size
-    if getattr(args, "backend", None):
-        kw["backend"] = args.backend
-    return tv.run(args.trace, **kw)
+    return tv.run(args.trace, observer=observer, **kw)
 
 
 def report_error(e: Exception) -> int:
@@ -527,11 +521,18 @@ def report_error(e: Exception) -> int:
 
 def cmd_explain(args: argparse.Namespace) -> int:
     """``tracevm explain``: equations to stdout (or JSON), picture with ``-o``."""
+    from .golden import run_options
+
     call = getattr(args, "call", None)
     catcher = DrawCatcher(None)
     try:
-        _run_for(args, catcher)
-    except (TraceError, OSError, ValueError) as e:
+        kw = run_options(args)
+    except ValueError as e:
+        print(f"tracevm explain: error: {e}", file=sys.stderr)
+        return 2
+    try:
+        _run_for(args, catcher, kw)
+    except (TraceError, OSError) as e:
         return report_error(e)
     draws = catcher.draws
     if call is not None:
@@ -554,6 +555,7 @@ def cmd_explain(args: argparse.Namespace) -> int:
         print(format_draws(draws))
     out = getattr(args, "output", None)
     if out:
+        sys.stdout.flush()
         d, n = draws[-1]
         try:
             write_picture(d, out, f"{os.path.basename(args.trace)}: {draw_heading(d, n)}")

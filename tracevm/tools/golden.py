@@ -315,6 +315,46 @@ def _s(v) -> Optional[str]:
 # ---------------------------------------------------------------- rendering
 
 
+def run_options(args) -> dict:
+    """``tracevm.api.run`` keyword arguments from the command-line options a tool's
+    parser has (``--size``, ``--backend``, ``--precision``, ``--strict``, the gl options and
+    the limits, whichever are present), so the tools run a trace the way ``run`` does."""
+    kw = {}
+    size = parse_size(getattr(args, "size", None))
+    if size:
+        kw["size"] = size
+    for name in ("backend", "precision", "gl_platform", "gl_driver"):
+        v = getattr(args, name, None)
+        if v:
+            kw[name] = v
+    if getattr(args, "strict", False):
+        kw["strict"] = True
+    from dataclasses import fields
+
+    from ..interp.interpreter import Limits
+
+    lim = {f.name: getattr(args, f.name) for f in fields(Limits)
+           if getattr(args, f.name, None) is not None}
+    if lim:
+        kw["limits"] = Limits(**lim)
+    return kw
+
+
+def add_run_options(parser: argparse.ArgumentParser) -> None:
+    """``--size``, ``--backend`` and ``--precision`` for a tool command, unless the parser
+    already has them (``dump`` shares ``run``'s options)."""
+    have = parser._option_string_actions
+    if "--size" not in have:
+        parser.add_argument("--size", default=None, metavar="WxH",
+                            help="render-target size (overrides tvRenderTarget)")
+    if "--backend" not in have:
+        parser.add_argument("--backend", choices=("numpy", "gl"), default=None,
+                            help="renderer (default numpy; probe needs numpy)")
+    if "--precision" not in have:
+        parser.add_argument("--precision", choices=("float32", "unorm8"), default=None,
+                            help="combiner arithmetic (default float32)")
+
+
 class _CallGrabber:
     """Observer: copies the colour buffer after the selected calls and counts calls
     (for the progress bar)."""
@@ -334,7 +374,7 @@ class _CallGrabber:
 
 
 def render_keys(trace_path: str, keys, size=None, backend: Optional[str] = None,
-                on_progress=None) -> dict:
+                on_progress=None, **run_kw) -> dict:
     """Run the trace once and return ``{key: (H, W, 4) uint8}`` for every requested key.
 
     Raises TraceError on trace errors and KeyError-free ``LookupError`` with a readable
@@ -344,7 +384,8 @@ def render_keys(trace_path: str, keys, size=None, backend: Optional[str] = None,
     parsed = [(k, parse_key(k)) for k in keys]
     calls = {i for k, (kind, i) in parsed if kind == "call"}
     grab = _CallGrabber(calls, on_progress)
-    kw = {"size": size, "observer": grab}
+    kw = dict(run_kw)
+    kw.update(size=size, observer=grab)
     if backend:
         kw["backend"] = backend
     result = tv.run(trace_path, **kw)
@@ -656,7 +697,8 @@ _STATUS_WORD = {"pass": "PASS", "fail": "FAIL", "error": "ERROR", "skip": "SKIP"
 def run_tests(paths, update: bool = False, add_missing: bool = False,
               output: str = DEFAULT_OUTPUT, backend: Optional[str] = None,
               size=None, stream=None, tty: Optional[bool] = None,
-              quiet: bool = False, keep_images: bool = False) -> TestRun:
+              quiet: bool = False, keep_images: bool = False,
+              precision: Optional[str] = None) -> TestRun:
     """Run every expectation under ``paths``; write failure images and ``index.html``
     under ``output``. With ``update``, record the renders as the new expectations
     (skip/broken entries are left alone) and rewrite the expectation files in place."""
@@ -673,7 +715,7 @@ def run_tests(paths, update: bool = False, add_missing: bool = False,
         name = _rel(os.path.join(job.expectations.folder, job.trace))
         prog.start(name)
         ts = time.monotonic()
-        outcomes = _run_job(job, update, backend, size, prog)
+        outcomes = _run_job(job, update, backend, size, prog, precision)
         dt = time.monotonic() - ts
         for o in outcomes:
             o.seconds = dt
@@ -710,7 +752,7 @@ def _worst(outcomes) -> str:
     return min((o.status for o in outcomes), key=order.index, default="pass")
 
 
-def _run_job(job: Job, update: bool, backend, size, prog) -> list:
+def _run_job(job: Job, update: bool, backend, size, prog, precision=None) -> list:
     ex = job.expectations
     entries = job.entries
     runnable = [e for e in entries if e.skip is None]
@@ -723,8 +765,9 @@ def _run_job(job: Job, update: bool, backend, size, prog) -> list:
                        for e in runnable]
     opts = ex.options(job.trace)
     try:
+        extra = {"precision": precision} if precision else {}
         images = render_keys(path, [e.key for e in runnable], size=size or opts["size"],
-                             backend=backend or opts["backend"], on_progress=prog.calls)
+                             backend=backend or opts["backend"], on_progress=prog.calls, **extra)
     except TraceError as e:
         msg = "\n".join(d.format() for d in e.diagnostics) or str(e)
         return outs + [apply_labels(Outcome(en, "error", msg)) for en in runnable]
@@ -759,12 +802,7 @@ def add_test_arguments(parser: argparse.ArgumentParser) -> None:
                         help=f"where failure images and index.html go (default {DEFAULT_OUTPUT}/)")
     parser.add_argument("--keep-images", action="store_true",
                         help="write obtained/expected/diff images for every entry, not only failures")
-    if "--backend" not in parser._option_string_actions:
-        parser.add_argument("--backend", default=None,
-                            help="renderer (default: the trace's entry, else numpy)")
-    if "--size" not in parser._option_string_actions:
-        parser.add_argument("--size", default=None, metavar="WxH",
-                            help="render target size for every trace (overrides entries)")
+    add_run_options(parser)
     parser.add_argument("--quiet", "-q", action="store_true",
                         help="print only failures and the summary")
 
@@ -786,6 +824,7 @@ def cmd_test(args: argparse.Namespace) -> int:
                         add_missing=getattr(args, "add", False),
                         output=getattr(args, "output", None) or DEFAULT_OUTPUT,
                         backend=getattr(args, "backend", None), size=size,
+                        precision=getattr(args, "precision", None),
                         quiet=getattr(args, "quiet", False),
                         keep_images=getattr(args, "keep_images", False))
     except ExpectationsError as e:

@@ -267,7 +267,7 @@ class _Tracker:
 
 
 def run_probe(trace, x: int, y: int, frame: Optional[int] = None, size=None,
-              backend: Optional[str] = None) -> ProbeReport:
+              backend: Optional[str] = None, **run_kw) -> ProbeReport:
     """Render ``trace`` with a probe on pixel (x, y) (top-left origin) and build the
     report for ``frame`` (default: the last presented frame, or the end of the trace).
     Raises TraceError, or ValueError for a pixel or frame the trace does not have."""
@@ -276,7 +276,8 @@ def run_probe(trace, x: int, y: int, frame: Optional[int] = None, size=None,
 
     probe = PixelProbe(x, y)
     tr = _Tracker()
-    kw = {"observer": tr, "probe": probe}
+    kw = dict(run_kw)
+    kw.update(observer=tr, probe=probe)
     if size:
         kw["size"] = size
     if backend:
@@ -330,25 +331,25 @@ def add_probe_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--frame", type=int, default=None, metavar="N",
                         help="frame N (from 0; default: the last presented frame)")
     parser.add_argument("--json", action="store_true", help="the history as JSON")
-    if "--size" not in parser._option_string_actions:
-        parser.add_argument("--size", default=None, metavar="WxH")
+    from .golden import add_run_options
+
+    add_run_options(parser)
 
 
 def cmd_probe(args: argparse.Namespace) -> int:
     """``tracevm probe``: 0 on success, 1 on a trace error or a pixel/frame the trace does
     not have, 2 on a malformed --pixel or --size."""
     from .explain import report_error
-    from .golden import parse_size
+    from .golden import run_options
 
     try:
         x, y = parse_pixel(args.pixel)
-        size = parse_size(getattr(args, "size", None))
+        kw = run_options(args)
     except ValueError as e:
         print(f"tracevm probe: error: {e}", file=sys.stderr)
         return 2
     try:
-        rep = run_probe(args.trace, x, y, getattr(args, "frame", None), size,
-                        getattr(args, "backend", None))
+        rep = run_probe(args.trace, x, y, getattr(args, "frame", None), **kw)
     except (TraceError, OSError) as e:
         return report_error(e)
     except ValueError as e:

@@ -115,12 +115,14 @@ class StateCollector:
 
 
 def collect(trace: str, callset: Optional[CallSet] = None, size=None,
-            backend: Optional[str] = None) -> list:
-    """Run ``trace`` and return its :class:`Snapshot` list."""
+            backend: Optional[str] = None, **run_kw) -> list:
+    """Run ``trace`` and return its :class:`Snapshot` list (``run_kw`` go to
+    ``tracevm.api.run``)."""
     import tracevm.api as tv
 
     col = StateCollector(callset)
-    kw = {"observer": col}
+    kw = dict(run_kw)
+    kw["observer"] = col
     if size:
         kw["size"] = size
     if backend:
@@ -399,9 +401,9 @@ def format_diff(result: dict, name_a: str, name_b: str) -> str:
 
 
 def _add_common(parser) -> None:
-    if "--size" not in parser._option_string_actions:
-        parser.add_argument("--size", default=None, metavar="WxH",
-                            help="render target size (overrides tvRenderTarget)")
+    from .golden import add_run_options
+
+    add_run_options(parser)
 
 
 def add_dump_state_arguments(parser: argparse.ArgumentParser) -> None:
@@ -441,10 +443,10 @@ def _callset(args) -> Optional[CallSet]:
     return CallSet.parse(text)
 
 
-def _size(args):
-    from .golden import parse_size
+def _run_kw(args) -> dict:
+    from .golden import run_options
 
-    return parse_size(getattr(args, "size", None))
+    return run_options(args)
 
 
 def cmd_dump_state(args: argparse.Namespace) -> int:
@@ -453,12 +455,12 @@ def cmd_dump_state(args: argparse.Namespace) -> int:
 
     try:
         cs = _callset(args)
-        size = _size(args)
+        kw = _run_kw(args)
     except (CallSetError, ValueError) as e:
         print(f"tracevm dump: error: {e}", file=sys.stderr)
         return 2
     try:
-        snaps = collect(args.trace, cs, size, getattr(args, "backend", None))
+        snaps = collect(args.trace, cs, **kw)
     except (TraceError, OSError) as e:
         return report_error(e)
     if getattr(args, "json", False):
@@ -477,13 +479,13 @@ def cmd_diff_state(args: argparse.Namespace) -> int:
 
     try:
         cs = _callset(args)
-        size = _size(args)
+        kw = _run_kw(args)
     except (CallSetError, ValueError) as e:
         print(f"tracevm diff-state: error: {e}", file=sys.stderr)
         return 2
     try:
-        sa = collect(args.trace_a, cs, size, getattr(args, "backend", None))
-        sb = collect(args.trace_b, cs, size, getattr(args, "backend", None))
+        sa = collect(args.trace_a, cs, **kw)
+        sb = collect(args.trace_b, cs, **kw)
     except (TraceError, OSError) as e:
         return report_error(e)
     res = diff_snapshot_lists(sa, sb, getattr(args, "program_only", False))
