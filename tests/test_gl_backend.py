@@ -364,11 +364,14 @@ def test_blend_alpha_test_cull_and_rect_clear(gl):
                       raster=RasterState(alpha_test=True, alpha_func="greater", alpha_ref=0.5))
     img = render(gl, base, killed)
     near(img[2, 2], (0.2, 0.4, 0.6, 1.0))
-    # QUAD is counter-clockwise in NDC (y up) = clockwise on screen (y down)
-    img = render(gl, d3d_call(verts(QUAD, color=(1, 1, 1, 1)), prog, raster=RasterState(cull="cw")))
-    assert img[..., 3].max() == 0
-    img = render(gl, d3d_call(verts(QUAD, color=(1, 1, 1, 1)), prog, raster=RasterState(cull="ccw")))
-    assert img[..., 3].min() == 255
+    # QUAD is counter-clockwise in NDC (y up), so its signed area on screen (y down) is
+    # negative: screen winding "ccw" (pipeline.raster.signed_area)
+    for api_call in (lambda r: d3d_call(verts(QUAD, color=(1, 1, 1, 1)), prog, raster=r),
+                     lambda r: gl_call(verts(QUAD, color=(1, 1, 1, 1)), raster=r)):
+        img = render(gl, api_call(RasterState(cull="ccw", flat_vertex="last")))
+        assert img[..., 3].max() == 0
+        img = render(gl, api_call(RasterState(cull="cw", flat_vertex="last")))
+        assert img[..., 3].min() == 255
     gl.resize(W, H)
     gl.clear((0, 0, 0, 1), 1.0)
     gl.clear((1, 0, 0, 1), None, rect=(1, 2, 4, 3))   # top-left origin, exclusive end

@@ -14,8 +14,10 @@ difference left is the final float -> 8-bit conversion: Mesa rounds half to even
 bias on k/255 inputs lands exactly on halves; float32 round-off can also move a value
 across a half. That is at most 1/255, so the sweep tolerance is 1 (measured: about 2% of
 the setups differ by exactly 1, none by more). Whole traces add rasterization,
-interpolation and texture filtering, where Mesa's fixed-point edge setup (8 sub-pixel bits)
-and filter-weight precision can move a gradient by another unit: tolerance 2.
+interpolation and texture filtering, where filter-weight and interpolation precision can
+move a gradient by another unit: tolerance 2, plus a budget of 1e-4 of the pixels for
+silhouette pixels whose coverage flips at a near-tie (softpipe's float edge setup vs the
+1/256-snapped edges of the numpy rasterizer).
 """
 from __future__ import annotations
 
@@ -161,7 +163,13 @@ def test_trace_directory_agrees(gl, path):
         if "gl backend:" in msg:
             pytest.skip(f"the driver cannot express this trace: {msg.splitlines()[0]}")
         raise
-    assert code == 0, format_report(report)
+    # softpipe sets edges up in float (no 1/256 snapping, unlike llvmpipe and the numpy
+    # rasterizer), so a pixel whose centre lies within float error of a silhouette edge may
+    # be covered on one side only: measured 4 of 65536 pixels on emboss_sphere_d3d (llvmpipe
+    # agrees on coverage there but its colour interpolation is off by up to 3/255). Allow
+    # 1e-4 of the pixels for that, nothing else.
+    budget = max(2, int(1e-4 * report.pixels))
+    assert report.over <= budget, format_report(report)
 
 
 def test_compare_tool_on_a_trace(tmp_path, gl):
@@ -186,3 +194,64 @@ glEnd();
     # zero tolerance against a deliberately different backend pair: numpy vs numpy agrees
     report, code = run_compare(trace, ("numpy", "numpy"), 0)
     assert code == 0 and report.max_diff == (0, 0, 0, 0)
+
+
+D3D_SCENE = """
+tvRenderTarget(24, 24);
+DWORD texels[] = { 0x80FF8000, 0xFF00C0FF, 0x4010FF10, 0xFFFFFFFF };
+LPDIRECT3DTEXTURE2 t = tvCreateTexture(2, 2, "A8R8G8B8", texels);
+D3DTLVERTEX quad[] = {
+  { 0, 0, 0.5, 1, 0xFFFFFFFF, 0, 0, 0.25, 0.25 },
+  { 24, 0, 0.5, 1, 0xFF806040, 0, 1, 0.75, 0.25 },
+  { 0, 24, 0.5, 1, 0xC0FFFFFF, 0, 0, 0.25, 0.75 },
+  { 24, 24, 0.5, 1, 0x80406080, 0, 1, 0.75, 0.75 },
+};
+D3DTLVERTEX tri[] = {
+  { 2, 2, 0.25, 0.5, 0x80FFFF00, 0, 0, 0, 0 },
+  { 20, 3, 0.25, 1, 0x8000FFFF, 0, 1, 0, 0 },
+  { 4, 21, 0.25, 2, 0x80FF00FF, 0, 0, 1, 0 },
+};
+pd3dDevice->Clear(0, NULL, D3DCLEAR_TARGET | D3DCLEAR_ZBUFFER, 0xFF102030, 1.0, 0);
+pd3dDevice->BeginScene();
+pd3dDevice->SetRenderState(D3DRENDERSTATE_TEXTUREFACTOR, 0x80C04020);
+pd3dDevice->SetTexture(0, t);
+pd3dDevice->SetTexture(1, t);
+pd3dDevice->SetTextureStageState(1, D3DTSS_TEXCOORDINDEX, 1);
+pd3dDevice->SetTextureStageState(0, D3DTSS_COLOROP, D3DTOP_MODULATE2X);
+pd3dDevice->SetTextureStageState(0, D3DTSS_COLORARG1, D3DTA_TEXTURE);
+pd3dDevice->SetTextureStageState(0, D3DTSS_COLORARG2, D3DTA_DIFFUSE);
+pd3dDevice->SetTextureStageState(0, D3DTSS_ALPHAOP, D3DTOP_MODULATE);
+pd3dDevice->SetTextureStageState(1, D3DTSS_COLOROP, D3DTOP_BLENDFACTORALPHA);
+pd3dDevice->SetTextureStageState(1, D3DTSS_COLORARG1, D3DTA_TEXTURE | D3DTA_COMPLEMENT);
+pd3dDevice->SetTextureStageState(1, D3DTSS_COLORARG2, D3DTA_CURRENT);
+pd3dDevice->SetTextureStageState(1, D3DTSS_ALPHAOP, D3DTOP_ADDSIGNED);
+pd3dDevice->SetTextureStageState(1, D3DTSS_ALPHAARG1, D3DTA_TFACTOR);
+pd3dDevice->SetTextureStageState(1, D3DTSS_ALPHAARG2, D3DTA_CURRENT);
+pd3dDevice->SetTextureStageState(2, D3DTSS_COLOROP, D3DTOP_MODULATEALPHA_ADDCOLOR);
+pd3dDevice->SetTextureStageState(2, D3DTSS_COLORARG1, D3DTA_CURRENT);
+pd3dDevice->SetTextureStageState(2, D3DTSS_COLORARG2, D3DTA_TFACTOR);
+pd3dDevice->SetTextureStageState(2, D3DTSS_ALPHAOP, D3DTOP_SELECTARG1);
+pd3dDevice->SetTextureStageState(2, D3DTSS_ALPHAARG1, D3DTA_CURRENT);
+pd3dDevice->DrawPrimitive(D3DPT_TRIANGLESTRIP, D3DFVF_XYZRHW | D3DFVF_DIFFUSE | D3DFVF_SPECULAR | D3DFVF_TEX2, quad, 4, 0);
+pd3dDevice->SetTextureStageState(0, D3DTSS_COLOROP, D3DTOP_DOTPRODUCT3);
+pd3dDevice->SetTextureStageState(0, D3DTSS_COLORARG2, D3DTA_TFACTOR);
+pd3dDevice->SetTextureStageState(1, D3DTSS_COLOROP, D3DTOP_ADDSMOOTH);
+pd3dDevice->SetTextureStageState(2, D3DTSS_COLOROP, D3DTOP_DISABLE);
+pd3dDevice->SetRenderState(D3DRENDERSTATE_ALPHABLENDENABLE, TRUE);
+pd3dDevice->SetRenderState(D3DRENDERSTATE_SRCBLEND, D3DBLEND_SRCALPHA);
+pd3dDevice->SetRenderState(D3DRENDERSTATE_DESTBLEND, D3DBLEND_INVSRCALPHA);
+pd3dDevice->SetRenderState(D3DRENDERSTATE_CULLMODE, D3DCULL_NONE);
+pd3dDevice->DrawPrimitive(D3DPT_TRIANGLELIST, D3DFVF_XYZRHW | D3DFVF_DIFFUSE | D3DFVF_SPECULAR | D3DFVF_TEX2, tri, 3, 0);
+pd3dDevice->EndScene();
+pd3dDevice->Present(NULL, NULL, NULL, NULL);
+"""
+
+
+def test_d3d_scene_lowered_to_gl_combine(gl):
+    """Three D3D stages (MODULATE2X, BLENDFACTORALPHA with a complemented texel on another
+    coordinate set, MODULATEALPHA_ADDCOLOR via ATI combine3), then DOTPRODUCT3 + ADDSMOOTH
+    on a perspective (rhw != 1) blended triangle: numpy vs Mesa within the trace tolerance."""
+    import tracevm.api as tv
+    trace = tv.loads(D3D_SCENE, name="d3d_scene.trace")
+    report, code = run_compare(trace, ("numpy", "gl"), TRACE_TOL, gl_driver=DRIVER)
+    assert code == 0, format_report(report)

@@ -410,17 +410,20 @@ class GLBackend(Backend):
     def _raster(self, call: DrawCall) -> None:
         GL = self.GL
         r = call.raster
+        # RasterState windings are *screen* windings: "cw" is a positive signed area in
+        # screen coordinates (y down, pipeline.raster.signed_area). GL decides CW/CCW from
+        # the signed area in window coordinates: in the y-flipped D3D target those are the
+        # screen's numbers, so screen "cw" is GL's CCW; in the y-up GL target the area
+        # changes sign and screen "cw" is GL's CW.
+        def gl_winding(w):
+            return w if not self._flipped else ("ccw" if w == "cw" else "cw")
+        front = gl_winding(getattr(r, "front_face", "cw"))
+        GL.glFrontFace(GL.GL_CW if front == "cw" else GL.GL_CCW)
         if r.cull == "none":
             GL.glDisable(GL.GL_CULL_FACE)
         else:
-            # RasterState.cull names the *screen* winding (y down). In GL's y-up window that
-            # winding is mirrored (screen-CCW is window-CW, the GL back face with the default
-            # glFrontFace(GL_CCW), kept as two-sided lighting reads it); in the y-flipped
-            # target of D3D draws window winding is screen winding.
             GL.glEnable(GL.GL_CULL_FACE)
-            GL.glFrontFace(GL.GL_CCW)
-            cull_window_cw = (r.cull == "ccw") != self._flipped
-            GL.glCullFace(GL.GL_BACK if cull_window_cw else GL.GL_FRONT)
+            GL.glCullFace(GL.GL_FRONT if gl_winding(r.cull) == front else GL.GL_BACK)
         GL.glShadeModel(GL.GL_FLAT if r.shade == "flat" else GL.GL_SMOOTH)
         if self._has_provoking:
             # D3D flat shading takes the first vertex, GL the last (GL 3.2 §2.19 provoking vertex).
