@@ -238,7 +238,9 @@ class GLDevice(Device):
 
     def _enum(self, v, what: str, allowed=None) -> str:
         v = self.int_(v, what)
-        name = N(v)
+        # One GLenum value has several names (0 is GL_ZERO, GL_POINTS and GL_NO_ERROR; 1 is
+        # GL_ONE and GL_LINES): take the spelling this parameter accepts (enums.name_of).
+        name = enums.name_of("GLenum", v, prefer=allowed) if allowed is not None else N(v)
         if name is None or (allowed is not None and name not in allowed):
             raise _invalid_enum(what, v)
         return name
@@ -1487,9 +1489,9 @@ class GLDevice(Device):
                          texture_matrices=tex_m, texture_projected=[True] * 8, lighting=lighting)
         cull = "none"
         if self.enables.get("GL_CULL_FACE"):
-            # GL decides facing in window coordinates (y up); the rasterizer's screen (y down)
-            # mirrors the winding, so a CCW front face is CW on screen.
-            front_screen = "cw" if self.front_face == "GL_CCW" else "ccw"
+            # GL decides facing by the winding in window coordinates (y up) -- the winding as
+            # the picture shows it; RasterState.cull names that same on-screen winding.
+            front_screen = "ccw" if self.front_face == "GL_CCW" else "cw"
             back_screen = "ccw" if front_screen == "cw" else "cw"
             cull = back_screen if self.cull_face == "GL_BACK" else front_screen
         src, dst = self.blend
@@ -1501,7 +1503,8 @@ class GLDevice(Device):
             depth_write=self.depth_mask, alpha_test=bool(self.enables.get("GL_ALPHA_TEST")),
             alpha_func=_FUNC[af], alpha_ref=aref, blend=bool(self.enables.get("GL_BLEND")),
             src_blend=_BLEND[src], dst_blend=_BLEND[dst], blend_color=self.blend_color,
-            color_mask=self.color_mask, line_width=self.line_width, point_size=self.point_size)
+            color_mask=self.color_mask, line_width=self.line_width, point_size=self.point_size,
+            front_face="ccw" if self.front_face == "GL_CCW" else "cw")
         call = DrawCall(primitive=_PRIM[prim], vertices=verts, indices=indices, vertex_state=vs,
                         raster=raster, units=units, program=program, api="gl",
                         raw_state={"units": raw_units, "color_sum": color_sum})
