@@ -1,5 +1,9 @@
-"""dump --state formatting and diff-state over hand-built snapshots (no trace run)."""
+"""dump --state and diff-state: formatting over hand-built snapshots, then end to end
+through tracevm.api, and every tool on every trace in traces/."""
 import json
+import os
+
+import pytest
 
 from tracevm.tools import statedump
 from tracevm.tools.statedump import Snapshot
@@ -230,3 +234,81 @@ def test_diff_state_command(tmp_path, capsys):
     assert doc["pairs"][0]["cross_api"] is True
     paths = [d[0] for d in doc["pairs"][0]["diffs"]]
     assert "combiner.unit 1: alpha" in paths and "combiner.unit 0: rgb" not in paths
+
+
+# ---------------------------------------------------------------- every trace in traces/
+
+import glob  # noqa: E402
+
+from tracevm.tools import explain as _explain  # noqa: E402
+from tracevm.tools import probe as _probe  # noqa: E402
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+PROJECT_TRACES = sorted(glob.glob(os.path.join(ROOT, "traces", "*.trace")))
+
+
+class _Both:
+    """Forward observer calls to several observers."""
+
+    def __init__(self, *obs):
+        self.obs = obs
+
+    def on_draw(self, *a):
+        for o in self.obs:
+            if hasattr(o, "on_draw"):
+                o.on_draw(*a)
+
+    def on_call(self, *a):
+        for o in self.obs:
+            if hasattr(o, "on_call"):
+                o.on_call(*a)
+
+    def on_frame(self, *a):
+        for o in self.obs:
+            if hasattr(o, "on_frame"):
+                o.on_frame(*a)
+
+
+@pytest.mark.parametrize("path", PROJECT_TRACES, ids=[os.path.basename(p) for p in PROJECT_TRACES])
+def test_every_project_trace(path):
+    """dump --state, diff-state, explain and probe on each of the project's traces, with
+    their content checked against the run (numbers of draws, names, the rendered pixel)."""
+    import tracevm.api as tv
+    from tracevm.errors import TraceError
+
+    col = statedump.StateCollector()
+    cat = _explain.DrawCatcher()
+    try:
+        res = tv.run(path, size=(64, 64), observer=_Both(col, cat))
+    except TraceError as e:
+        pytest.fail(f"{os.path.basename(path)} does not run:\n{e}")
+    snaps = col.snapshots
+    assert len(snaps) == res.draw_count == len(cat.draws) > 0
+    for s, (d, name) in zip(snaps, cat.draws):
+        assert s.call == d.call_no and s.name == name and s.state["api"] == res.api == d.api
+        # the state is symbolic: D3D stage ops / GL env modes are names, not integers
+        if res.api == "d3d":
+            assert all(st["D3DTSS_COLOROP"].startswith("D3DTOP_") for st in s.state["stages"])
+            assert s.state["render_states"]["D3DRENDERSTATE_SRCBLEND"].startswith("D3DBLEND_")
+        else:
+            assert all(u["texenv"]["GL_TEXTURE_ENV_MODE"].startswith("GL_") for u in s.state["units"])
+        # explain: one rgb and one alpha line per combine stage, a perturb line per bump stage
+        lines = _explain.explain_draw(d)
+        combine = [st for st in d.program.stages if st.kind != "bump"]
+        bump = [st for st in d.program.stages if st.kind == "bump"]
+        assert sum(1 for ln in lines if ": rgb   = " in ln) == len(combine)
+        assert sum(1 for ln in lines if ": alpha = " in ln) == len(combine)
+        assert sum(1 for ln in lines if "perturb" in ln) == len(bump)
+        assert any(ln.startswith("blend:") for ln in lines) and s.program == _explain.program_lines(d.program, d.api)
+    text = statedump.format_snapshots(snaps)
+    assert text.count("=== call ") == len(snaps)
+    # a trace compared with itself has no differences
+    same = statedump.diff_snapshot_lists(snaps, snaps)
+    assert all(not p["diffs"] for p in same["pairs"])
+    # probe the centre pixel: its final value is the rendered one, and the writer's write
+    rep = _probe.run_probe(path, 32, 32, size=(64, 64))
+    assert rep.final == tuple(int(v) for v in res.image[32, 32])
+    if rep.writer is not None:
+        w = [e for e in rep.events if e["kind"] == "write" and e["draw"] == rep.writer][-1]
+        assert tuple(w["rgba8"]) == rep.final or "overwritten" in rep.final_line()
+    assert _probe.format_report(rep).splitlines()[-1] == rep.final_line()
