@@ -783,3 +783,35 @@ def test_program_is_reusable_between_parses():
     with pytest.raises(TraceError):
         parse_text("f(")
     assert items("f();") == [("expr", ("call", "f"))]
+
+
+# ---------------------------------------------------------------- long initializers
+
+def test_number_runs_in_initializers_build_the_usual_nodes():
+    # plain number elements are gathered by the token stage; the nodes (and spans) must be
+    # exactly what the expression grammar builds for the same text
+    prog = parse_text("x = {1, -2, +3.5, y, 4, -5, {6}, 7 + 1, 0x8u,};")
+    lst = prog.items[0].expr.value
+    assert sx(lst) == ("{}", 1, ("-", 2), ("+", 3.5), "y", 4, ("-", 5), ("{}", 6),
+                       ("+", 7, 1), 8)
+    neg = lst.items[1]
+    assert neg.span == Span("<string>", 1, 9, 1, 11)
+    assert neg.operand.span == Span("<string>", 1, 10, 1, 11)
+    assert lst.items[8].text == "0x8u"
+    # the same element through the expression grammar (a call argument)
+    call = parse_text("f({1}, -2);").items[0].expr
+    assert call.args[1].span == Span("<string>", 1, 8, 1, 10)
+    assert type(call.args[1]) is type(neg)
+
+
+def test_a_large_texel_list_parses_quickly():
+    import time
+    n = 16384
+    text = ("DWORD texels[] = {" + ", ".join(f"0x{i:08X}" for i in range(n)) + "};\n"
+            + "tvCreateTexture(128, 128, A8R8G8B8, texels);\n")
+    t0 = time.perf_counter()
+    prog = parse_text(text)
+    elapsed = time.perf_counter() - t0
+    init = prog.items[0].declarators[0].init
+    assert len(init.items) == n and init.items[-1].value == n - 1
+    assert elapsed < 3.0, elapsed

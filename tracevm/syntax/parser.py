@@ -82,10 +82,11 @@ _DECL_FOLLOW = frozenset({"EQUAL", "SEMICOLON", "COMMA", "LSQB"})
 class _ParseState:
     """Per-parse data the token stages leave for error reporting."""
 
-    __slots__ = ("name", "recent", "opens")
+    __slots__ = ("name", "recent", "opens", "bad_closer")
 
     def __init__(self, name: str):
         self.name = name
+        self.bad_closer = None                 # (token, message) of an unmatched closer
         self.recent: deque = deque(maxlen=4)   # last tokens handed to the parser
         self.opens: list = []                  # unclosed bracket tokens
 
@@ -150,6 +151,11 @@ def _type_stage(stream, st: _ParseState):
                           and buf[end + 1].type in _DECL_FOLLOW)
             if retype:
                 tok = Token.new_borrow_pos("TYPENAME", word, tok)
+        elif (kind in _RUN_START and opens and opens[-1].type == "LBRACE"
+              and prev_type in ("LBRACE", "COMMA")):
+            run = _number_run(tok, buf, have)
+            if run is not None:
+                tok = run
         elif kind in _OPENERS:
             if len(opens) >= MAX_NESTING:
                 what = "braces" if kind == "LBRACE" else "expression"
@@ -157,17 +163,70 @@ def _type_stage(stream, st: _ParseState):
                             _tok_span(tok, name))
             opens.append(tok)
         elif kind in _CLOSERS:
+            # A closer without its opener: the grammar is bracket-balanced, so the parser
+            # is bound to stop at this very token; the message is kept for that moment
+            # (a missing ';' on an earlier line still takes precedence there).
             if not opens:
-                raise error(f"unmatched '{tok.value}'", _tok_span(tok, name))
-            top = opens[-1]
-            if top.value != _CLOSERS[kind]:
-                raise error(f"'{tok.value}' does not match '{top.value}' opened at "
-                            f"{top.line}:{top.column}; expected '{_OPENERS[top.type]}'",
-                            _tok_span(tok, name))
-            opens.pop()
+                st.bad_closer = (tok, f"unmatched '{tok.value}'")
+            elif opens[-1].value != _CLOSERS[kind]:
+                top = opens[-1]
+                st.bad_closer = (tok, f"'{tok.value}' does not match '{top.value}' opened "
+                                      f"at {top.line}:{top.column}; expected "
+                                      f"'{_OPENERS[top.type]}'")
+            else:
+                opens.pop()
         recent.append(tok)
         prev_type = tok.type
         yield tok
+
+
+_RUN_START = frozenset({"NUMBER", "MINUS", "PLUS"})
+_RUN_END = frozenset({"COMMA", "RBRACE"})
+
+
+def _number_run(first: Token, buf: deque, have) -> Optional[Token]:
+    """Collect ``[sign] NUMBER (, [sign] NUMBER)*`` brace-initializer elements.
+
+    Called with ``first`` just after ``{`` or ``,`` inside braces; each element must be
+    followed by ``,`` or ``}`` (anything else -- ``1 + 2``, ``f(x)`` -- is left to the
+    grammar). In braces that are a block such a sequence cannot be valid anyway, so the
+    parser still reports it. Returns a NUMBER_RUN token whose ``value`` is the list of
+    ``(sign_token_or_None, number_token)``, or None when ``first`` starts no element."""
+    elements = []
+
+    def at(k):
+        return first if k < 0 else (buf[k] if have(k + 1) else None)
+
+    i = -1                       # index of the element's first token; -1 is `first`
+    while True:
+        t = at(i)
+        sign = None
+        if t is not None and t.type in ("MINUS", "PLUS"):
+            sign = t
+            i += 1
+            t = at(i)
+        if t is None or t.type != "NUMBER":
+            break
+        after = at(i + 1)
+        if after is None or after.type not in _RUN_END:
+            break
+        elements.append((sign, t))
+        if after.type == "RBRACE":
+            break
+        i += 2                   # past the number and its comma
+    if not elements:
+        return None
+    # consume the tokens of the run from the buffer (all but `first`), commas included,
+    # but not the separator/closer after the last element
+    last = elements[-1][1]
+    if last is not first:
+        while buf.popleft() is not last:
+            pass
+    start = elements[0][0] or elements[0][1]
+    run = Token("NUMBER_RUN", "", start.start_pos, start.line, start.column,
+                last.end_line, last.end_column, last.end_pos)
+    run.value = elements
+    return run
 
 
 class _PostLex(PostLex):
@@ -210,7 +269,7 @@ def get_lark() -> Lark:
 
 _TERMINAL_TEXT = {
     "IDENT": "identifier", "NUMBER": "number", "STRING": "string",
-    "TYPENAME": "type name", "COMPOUND_ASSIGN": "compound assignment",
+    "TYPENAME": "type name", "COMPOUND_ASSIGN": "compound assignment", "NUMBER_RUN": "number",
     "DEFINE": "'#define'", "DEFINE_NAME": "macro name", "DEFINE_END": "end of line",
     "INCLUDE": "'#include'", "$END": "end of file",
 }
@@ -222,8 +281,10 @@ _OPERATORS = frozenset("""OROR ANDAND PIPE CARET AMP EQEQ NOTEQ LT LE GT GE SHL 
 _FIRST = ["SEMICOLON", "RPAR", "RSQB", "RBRACE", "COMMA", "COLON", "LBRACE", "LPAR",
           "IDENT", "NUMBER", "STRING"]
 _OPERAND_START = frozenset({"IDENT", "NUMBER", "STRING", "TYPENAME", "LPAR"})
+# Tokens that can end an expression.
+_ENDS_EXPRESSION = frozenset("IDENT NUMBER STRING RPAR RSQB INC DEC".split())
 # Tokens that can start an expression; listed as "expression" when all are expected.
-_EXPR_START = frozenset("IDENT NUMBER STRING LPAR MINUS PLUS BANG TILDE AMP STAR INC DEC"
+_EXPR_START = frozenset("IDENT NUMBER NUMBER_RUN STRING LPAR MINUS PLUS BANG TILDE AMP STAR INC DEC"
                         .split())
 
 
@@ -282,6 +343,8 @@ def _shown_token(tok: Token) -> str:
         return "end of #define line"
     if tok.type == INCLUDE:
         return "'#include'"
+    if tok.type == "NUMBER_RUN":
+        return f"'{tok.value[0][1]}'"
     text = str(tok.value)
     if len(text) > 32:
         text = text[:29] + "..."
@@ -317,9 +380,15 @@ def _token_error(exc: UnexpectedToken, st: _ParseState) -> TraceError:
                       f"for a pointer cast to any type",))
     # A missing ';': one would be accepted here and we are not at the start of a
     # statement (where ';' is the empty statement and a number could start one).
-    if "SEMICOLON" in accepts and "NUMBER" not in accepts:
-        msg = "expected ';' after expression" if "PLUS" in accepts else "expected ';'"
-        if prev is not None and (at_end or tok.line > prev.end_line):
+    line_break = prev is not None and (at_end or tok.line > prev.end_line)
+    missing_semicolon = "SEMICOLON" in accepts and "NUMBER" not in accepts
+    if st.bad_closer is not None and st.bad_closer[0] is tok and not (
+            missing_semicolon and line_break):
+        return error(st.bad_closer[1], where)
+    if missing_semicolon:
+        msg = ("expected ';' after expression" if prev is not None
+               and prev.type in _ENDS_EXPRESSION else "expected ';'")
+        if line_break:
             # The statement ended on an earlier line: the fix belongs there.
             where = _after_span(prev, name)
         return error(msg, where)
@@ -652,7 +721,19 @@ class _Builder:
         return _Dim(values[0] if values else None)
 
     def _init_list(self, meta, values):
-        return ast.InitList(self._span(meta), tuple(values))
+        out = []
+        for v in values:
+            if isinstance(v, Token) and v.type == "NUMBER_RUN":
+                for sign, num in v.value:
+                    node = ast.Num(self._tspan(num), parse_number(num.value, self._tspan(num)),
+                                   num.value)
+                    if sign is not None:
+                        node = ast.Unary(Span(self.name, sign.line, sign.column, num.end_line,
+                                              num.end_column), sign.value, node)
+                    out.append(node)
+            else:
+                out.append(v)
+        return ast.InitList(self._span(meta), tuple(out))
 
     # -------------------------------------------------------------- functions
     def _param(self, meta, values):
