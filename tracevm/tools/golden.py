@@ -252,6 +252,10 @@ class Expectations:
 
         if trace in self.doc:
             return
+        if not self.exists and not self.doc.body:
+            self.doc.add(tomlkit.comment("Golden-image expectations for `tracevm test` (schema: docs/TOOLS.md)."))
+            self.doc.add(tomlkit.comment("`tracevm test DIR --update` rewrites sha256 values and golden/*.png in place."))
+            self.doc.add(tomlkit.nl())
         tbl = tomlkit.table()
         kind, idx = key.split(".", 1)
         it = tomlkit.inline_table()
