@@ -159,15 +159,44 @@ def bump_lines(stage: Stage, label: str) -> list:
     return lines
 
 
-def program_lines(program: CombinerProgram, api: str) -> list:
-    """The equations of a combiner program, one line per stage and channel group."""
+def _as_primary(st: Stage) -> Stage:
+    """The stage with PREVIOUS read as PRIMARY (what PREVIOUS is on the first stage)."""
+    from dataclasses import replace
+
+    def ch(c):
+        args = tuple(Operand(Source.PRIMARY, a.alpha, a.invert, a.unit)
+                     if a.source is Source.PREVIOUS else a for a in c.args)
+        return replace(c, args=args)
+    return replace(st, rgb=ch(st.rgb), alpha=ch(st.alpha))
+
+
+def program_lines(program: CombinerProgram, api: str, neutral: bool = False) -> list:
+    """The equations of a combiner program, one line per stage and channel group.
+
+    ``neutral``: one spelling for both APIs, for comparing a D3D and a GL trace -- GL names,
+    ``stage N`` by program position, and PREVIOUS before any combine stage written as
+    PRIMARY (program.py: "PREVIOUS on the first stage is PRIMARY")."""
+    if neutral:
+        stages, first = [], True
+        for st in program.stages:
+            if st.kind != "bump" and first:
+                st = _as_primary(st)
+                first = False
+            stages.append(st)
+        from dataclasses import replace
+        return [ln.replace("unit ", "stage ", 1) if ln.startswith("unit ") else ln
+                for ln in _program_lines(replace(program, stages=tuple(stages)), "gl", True)]
+    return _program_lines(program, api, False)
+
+
+def _program_lines(program: CombinerProgram, api: str, by_index: bool) -> list:
     names = _api_names(api)
     if not program.stages:
         lines = [f"(no stages): rgba = {names[Source.PRIMARY]}.rgba"]
     else:
         lines = []
     for i, st in enumerate(program.stages):
-        label = stage_label(st, i, api)
+        label = f"stage {i}" if by_index else stage_label(st, i, api)
         if st.kind == "bump":
             lines.extend(bump_lines(st, label))
             continue

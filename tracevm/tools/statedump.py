@@ -34,6 +34,8 @@ class Snapshot:
     state: dict = field(default_factory=dict)
     program: list = field(default_factory=list)
     raster: list = field(default_factory=list)
+    # the program in one spelling for both APIs (explain.program_lines(neutral=True))
+    neutral: list = field(default_factory=list)
 
     def to_json(self) -> dict:
         return {"call": self.call, "name": self.name, "span": self.span, "frame": self.frame,
@@ -86,6 +88,7 @@ class StateCollector:
         snap = Snapshot(call=call_no, span=str(draw.span) if draw.span is not None else None,
                         frame=self.frame, draw=idx, state=_jsonable(device.state_snapshot()),
                         program=program_lines(draw.program, draw.api),
+                        neutral=program_lines(draw.program, draw.api, neutral=True),
                         raster=[" ".join(x.split()) for x in raster_lines(draw.raster)])
         self.snapshots.append(snap)
         self._pending.append(snap)
@@ -354,8 +357,10 @@ def _line_key(line: str) -> str:
 
 
 def _neutral(s: Snapshot) -> list:
-    # Program lines were made with the trace's own names; map D3D names to GL's so the
-    # same technique in both APIs compares equal.
+    # The collector keeps the program in neutral spelling; snapshots built elsewhere only
+    # have the trace's own names, so map D3D's to GL's line by line.
+    if s.neutral:
+        return s.neutral
     if s.state.get("api") != "d3d":
         return s.program
     rep = (("diffuse", "primary"), ("specular:", "color sum:"), ("specular", "secondary"),
