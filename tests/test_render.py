@@ -139,3 +139,20 @@ def test_precision_passes_through_and_unorm8_quantises_colours(monkeypatch, prec
     k = prim * 255
     on_grid = np.abs(k - np.round(k)) < 1e-3
     assert on_grid.all() if precision == "unorm8" else not on_grid.all()
+
+
+def test_dense_band_path_matches_scattered_path(monkeypatch):
+    from tracevm.pipeline import render
+    rs = RasterState(depth_test=True, depth_func="lequal", blend=True, src_blend="dst_color",
+                     dst_blend="src_color")
+    out = []
+    for dense_min in (1, 10 ** 9):
+        monkeypatch.setattr(render, "DENSE_MIN", dense_min)
+        be = NumpyBackend()
+        be.resize(16, 16)
+        be.clear((0.5, 0.25, 0.75, 1.0), 1.0)
+        be.probe = PixelProbe(7, 5)
+        be.draw(quad_call(color=(0.9, 0.6, 0.3, 1.0), rs=rs))
+        out.append((be.read(), be.framebuffer.depth.copy(), be.probe.events))
+    assert np.array_equal(out[0][0], out[1][0]) and np.array_equal(out[0][1], out[1][1])
+    assert out[0][2] == out[1][2] and out[0][2][-1]["kind"] == "write"

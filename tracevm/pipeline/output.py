@@ -126,13 +126,16 @@ def blend(src: np.ndarray, dst: np.ndarray, rs) -> np.ndarray:
     return out
 
 
-def merge_layer(color: np.ndarray, depth: np.ndarray, pix: np.ndarray, rgba: np.ndarray,
+def merge_layer(color: np.ndarray, depth: np.ndarray, pix, rgba: np.ndarray,
                 z: np.ndarray, rs, probe=None, probe_j=None) -> None:
     """Output-merge one layer of fragments (distinct pixels) into a band.
 
     color: (4, m) float32 view, depth: (m,) float32 view, pix: (n,) int flat indices into
-    them, rgba: (4, n) float32 combiner output, z: (n,) float32 window depth.
-    ``probe_j`` is the position of the probed pixel's fragment in this layer (or None)."""
+    them -- or a ``slice`` when the fragments are exactly the pixels of a contiguous range
+    in order (dense bands: no gathers or scatters at all) --, rgba: (4, n) float32 combiner
+    output, z: (n,) float32 window depth. ``probe_j`` is the position of the probed
+    pixel's fragment in this layer (or None)."""
+    dense = isinstance(pix, slice)
     keep = None
     pj = probe_j
     if rs.alpha_test:
@@ -142,35 +145,38 @@ def merge_layer(color: np.ndarray, depth: np.ndarray, pix: np.ndarray, rgba: np.
                          value=rgba[3, pj], passed=bool(ok[pj]))
         keep = ok
     if rs.depth_test:
-        stored = np.take(depth, pix)
+        stored = depth[pix] if dense else np.take(depth, pix)
         ok = compare(rs.depth_func, z, stored)
         if pj is not None and (keep is None or keep[pj]):
             probe.record("depth_test", z=z[pj], stored=stored[pj], func=rs.depth_func,
                          passed=bool(ok[pj]))
         keep = ok if keep is None else (keep & ok)
+    if keep is not None:
+        if keep.all():
+            keep = None
+        elif dense:
+            pix = np.flatnonzero(keep) + pix.start
+            dense = False
+            rgba = rgba[:, keep]
+            z = z[keep]
+        else:
+            pix = pix[keep]
+            rgba = rgba[:, keep]
+            z = z[keep]
+        if keep is not None and pj is not None:
+            pj = int(np.count_nonzero(keep[:pj])) if keep[pj] else None
+        if not dense and pix.size == 0:
+            return
+    if rs.depth_test and rs.depth_write:
         # Depth is written only by fragments that passed both tests, and only with the
         # test enabled (GL 1.5 §4.1.5: a disabled depth test does not update the buffer;
         # D3D ZENABLE=FALSE disables z-buffering entirely).
-        if rs.depth_write:
-            if keep.all():
-                depth[pix] = z
-            else:
-                depth[pix[keep]] = z[keep]
-    if keep is not None and not keep.all():
-        if pj is not None:
-            if not keep[pj]:
-                pj = None
-            else:
-                pj = int(np.count_nonzero(keep[:pj]))
-        pix = pix[keep]
-        rgba = rgba[:, keep]
-        if pix.size == 0:
-            return
+        depth[pix] = z
     mask = tuple(bool(m) for m in rs.color_mask)
     if not any(mask):
         return
     if rs.blend:
-        dst = np.take(color, pix, axis=1)
+        dst = color[:, pix] if dense else np.take(color, pix, axis=1)
         out = blend(rgba, dst, rs)
         if pj is not None:
             probe.record("blend", src=rgba[:, pj], dst=dst[:, pj], src_factor=rs.src_blend,
@@ -184,6 +190,7 @@ def merge_layer(color: np.ndarray, depth: np.ndarray, pix: np.ndarray, rgba: np.
         if mask[ch]:
             color[ch][pix] = out[ch]
     if pj is not None:
-        written = np.take(color, [pix[pj]], axis=1)[:, 0]
+        p = (pix.start + pj) if dense else int(pix[pj])
+        written = color[:, p]
         probe.record("write", rgba8=[int(round(float(v) * 255.0)) for v in written],
                      mask=list(mask))

@@ -46,7 +46,7 @@ class Triangles:
     src: (T,) index of each triangle in the list given to :func:`setup`.
     i0, j0, i1, j1: (T,) int64 inclusive pixel bounding box (scissored).
     edge: (T, 9) float64 edge coefficients (A, B, C) x 3: inside iff A i + B j + C >= 0.
-    planes: (T, 3, K) float32 (c0, ci, cj) per plane column, relative to (i0, j0).
+    planes: (3, K, T) float32 (c0, ci, cj) per plane column, relative to (i0, j0).
     cw: (T,) bool, True when the triangle is clockwise on screen (y down)."""
 
     src: np.ndarray
@@ -85,64 +85,101 @@ def keep_after_cull(area: np.ndarray, cull: str) -> np.ndarray:
     return keep
 
 
-def setup(xs, ys, vals, c: float, scissor: tuple, cull: str = "none") -> Triangles:
-    """Set up (T, 3) screen triangles. vals: (T, 3, K) float64 values of the plane columns
-    at the corners (already multiplied by 1/w where perspective applies)."""
-    X = snap(xs)
-    Y = snap(ys)
-    area = (X[:, 1] - X[:, 0]) * (Y[:, 2] - Y[:, 0]) - (X[:, 2] - X[:, 0]) * (Y[:, 1] - Y[:, 0])
+SETUP_BLOCK = 16384    # triangles per set-up block (temporaries stay in cache)
+
+
+def _min3(a):
+    return np.minimum(np.minimum(a[0], a[1]), a[2])
+
+
+def _max3(a):
+    return np.maximum(np.maximum(a[0], a[1]), a[2])
+
+
+def setup(xs, ys, zs, invw, attrs, c: float, scissor: tuple, cull: str = "none",
+          persp: bool = True) -> Triangles:
+    """Set up T screen triangles.
+
+    xs, ys, zs, invw: (T, 3) float64 corner values; attrs: (A, 3, T) corner values of the
+    interpolated attributes (attribute-major, so every numpy loop runs along the T axis).
+    The plane columns are [z, 1/w, a_k/w ...] with ``persp`` and [z, a_k ...] without (an
+    affine draw: every 1/w equal). Work is done in blocks of SETUP_BLOCK triangles."""
+    X = snap(np.ascontiguousarray(xs.T))          # (3, T)
+    Y = snap(np.ascontiguousarray(ys.T))
+    area = (X[1] - X[0]) * (Y[2] - Y[0]) - (X[2] - X[0]) * (Y[1] - Y[0])
     keep = keep_after_cull(area, cull)
     # bounding box of sample points: pixel i is a candidate when min x <= i + c <= max x
     U = X / SUB - c
     Vv = Y / SUB - c
     si0, sj0, si1, sj1 = scissor
-    i0 = np.maximum(np.ceil(U.min(axis=1)), si0)
-    i1 = np.minimum(np.floor(U.max(axis=1)), si1)
-    j0 = np.maximum(np.ceil(Vv.min(axis=1)), sj0)
-    j1 = np.minimum(np.floor(Vv.max(axis=1)), sj1)
+    i0 = np.maximum(np.ceil(_min3(U)), si0)
+    i1 = np.minimum(np.floor(_max3(U)), si1)
+    j0 = np.maximum(np.ceil(_min3(Vv)), sj0)
+    j1 = np.minimum(np.floor(_max3(Vv)), sj1)
     keep &= (i0 <= i1) & (j0 <= j1)
-    src = np.flatnonzero(keep)
-    X, Y, U, Vv, area = X[src], Y[src], U[src], Vv[src], area[src]
-    i0, i1, j0, j1 = (a[src].astype(np.int64) for a in (i0, i1, j0, j1))
-    vals = vals[src]
+    zs = np.ascontiguousarray(zs.T)
+    invw = np.ascontiguousarray(invw.T)
+    if keep.all():
+        src = np.arange(keep.size)
+    else:
+        src = np.flatnonzero(keep)
+        X, Y, U, Vv = X[:, src], Y[:, src], U[:, src], Vv[:, src]
+        area, i0, i1, j0, j1 = area[src], i0[src], i1[src], j0[src], j1[src]
+        zs, invw, attrs = zs[:, src], invw[:, src], attrs[:, :, src]
     T = src.size
+    na = attrs.shape[0]
+    K = na + (2 if persp else 1)
+    edge = np.empty((9, T))
+    planes = np.empty((3, K, T), np.float32)
     cw = area > 0.0
-    # orient every triangle clockwise for the edge functions (swap corners 1 and 2)
-    Xo = X.copy()
-    Yo = Y.copy()
-    neg = ~cw
-    Xo[neg, 1], Xo[neg, 2] = X[neg, 2], X[neg, 1]
-    Yo[neg, 1], Yo[neg, 2] = Y[neg, 2], Y[neg, 1]
     h = c * SUB
-    edge = np.empty((T, 9))
-    for k in range(3):
-        ax, ay = Xo[:, k], Yo[:, k]
-        bx, by = Xo[:, (k + 1) % 3], Yo[:, (k + 1) % 3]
-        ex = bx - ax
-        ey = by - ay
-        # E(i, j) = ex * (SUB j + h - ay) - ey * (SUB i + h - ax), integers
-        A = -ey * SUB
-        B = ex * SUB
-        C = ex * (h - ay) - ey * (h - ax)
-        # top-left rule: a sample on a top or left edge is inside, on others outside
-        topleft = (ey < 0.0) | ((ey == 0.0) & (ex > 0.0))
-        C = C - np.where(topleft, 0.0, 1.0)
-        edge[:, 3 * k] = A
-        edge[:, 3 * k + 1] = B
-        edge[:, 3 * k + 2] = C
-    # attribute planes in pixel-index space, relative to (i0, j0)
-    du1 = U[:, 1] - U[:, 0]
-    dv1 = Vv[:, 1] - Vv[:, 0]
-    du2 = U[:, 2] - U[:, 0]
-    dv2 = Vv[:, 2] - Vv[:, 0]
-    det = (du1 * dv2 - du2 * dv1)[:, None]
-    d1 = vals[:, 1] - vals[:, 0]
-    d2 = vals[:, 2] - vals[:, 0]
-    ci = (d1 * dv2[:, None] - d2 * dv1[:, None]) / det
-    cj = (d2 * du1[:, None] - d1 * du2[:, None]) / det
-    c0 = vals[:, 0] + ci * (i0 - U[:, 0])[:, None] + cj * (j0 - Vv[:, 0])[:, None]
-    planes = np.stack([c0, ci, cj], axis=1).astype(np.float32)
-    return Triangles(src, i0, j0, i1, j1, edge, planes, cw)
+    for b0 in range(0, T, SETUP_BLOCK):
+        b1 = min(b0 + SETUP_BLOCK, T)
+        sl = slice(b0, b1)
+        Xb, Yb = X[:, sl], Y[:, sl]
+        # orient every triangle clockwise for the edge functions (swap corners 1 and 2)
+        pos_ = cw[sl]
+        Xo = (Xb[0], np.where(pos_, Xb[1], Xb[2]), np.where(pos_, Xb[2], Xb[1]))
+        Yo = (Yb[0], np.where(pos_, Yb[1], Yb[2]), np.where(pos_, Yb[2], Yb[1]))
+        for k in range(3):
+            ax, ay = Xo[k], Yo[k]
+            bx, by = Xo[(k + 1) % 3], Yo[(k + 1) % 3]
+            ex = bx - ax
+            ey = by - ay
+            # E(i, j) = ex * (SUB j + h - ay) - ey * (SUB i + h - ax), integers
+            edge[3 * k, sl] = -ey * SUB
+            edge[3 * k + 1, sl] = ex * SUB
+            # top-left rule: a sample on a top or left edge is inside, on others outside
+            topleft = (ey < 0.0) | ((ey == 0.0) & (ex > 0.0))
+            edge[3 * k + 2, sl] = ex * (h - ay) - ey * (h - ax) - np.where(topleft, 0.0, 1.0)
+        # attribute planes in pixel-index space, relative to (i0, j0)
+        Ub, Vb = U[:, sl], Vv[:, sl]
+        du1 = Ub[1] - Ub[0]
+        dv1 = Vb[1] - Vb[0]
+        du2 = Ub[2] - Ub[0]
+        dv2 = Vb[2] - Vb[0]
+        rdet = 1.0 / (du1 * dv2 - du2 * dv1)
+        n = b1 - b0
+        vals = np.empty((3, K, n))                 # corner, column, triangle
+        vals[:, 0] = zs[:, sl]
+        if persp:
+            vals[:, 1] = invw[:, sl]
+            np.multiply(attrs[:, :, sl].transpose(1, 0, 2), invw[:, sl][:, None, :], out=vals[:, 2:])
+        else:
+            vals[:, 1:] = attrs[:, :, sl].transpose(1, 0, 2)
+        d1 = vals[1] - vals[0]
+        d2 = vals[2] - vals[0]
+        ci = d1 * (dv2 * rdet) - d2 * (dv1 * rdet)
+        cj = d2 * (du1 * rdet) - d1 * (du2 * rdet)
+        planes[1, :, sl] = ci
+        planes[2, :, sl] = cj
+        ci *= i0[sl] - Ub[0]
+        cj *= j0[sl] - Vb[0]
+        ci += cj
+        ci += vals[0]
+        planes[0, :, sl] = ci
+    return Triangles(src, i0.astype(np.int64), j0.astype(np.int64), i1.astype(np.int64),
+                     j1.astype(np.int64), np.ascontiguousarray(edge.T), planes, cw)
 
 
 def band_height(width: int) -> int:
@@ -236,7 +273,7 @@ def interpolate(tris: Triangles, t: np.ndarray, i: np.ndarray, j: np.ndarray,
     compute ``(ci*di + cj*dj) + c0`` in the same order, so results are bit-identical
     whichever path a fragment takes."""
     n = t.size
-    K = tris.planes.shape[2]
+    K = tris.planes.shape[1]
     di = (i - tris.i0[t]).astype(np.float32)
     dj = (j - tris.j0[t]).astype(np.float32)
     gc = list(grad_cols)
@@ -245,13 +282,13 @@ def interpolate(tris: Triangles, t: np.ndarray, i: np.ndarray, j: np.ndarray,
     brk = np.flatnonzero(t[1:] != t[:-1]) + 1
     nruns = brk.size + 1
     G = np.empty((2, len(gc), n), np.float32) if gc else None
+    V = np.empty((K, n), np.float32)
     if nruns * SLICE_RUN <= n:
-        V = np.empty((K, n), np.float32)
         starts = np.concatenate(([0], brk))
         ends = np.concatenate((brk, [n]))
         tmp = np.empty((K, int((ends - starts).max())), np.float32)
         for s, e in zip(starts.tolist(), ends.tolist()):
-            P = tris.planes[t[s]]
+            P = tris.planes[:, :, t[s]]            # (3, K)
             out = V[:, s:e]
             tm = tmp[:, : e - s]
             np.multiply(P[1][:, None], di[None, s:e], out=out)
@@ -262,14 +299,18 @@ def interpolate(tris: Triangles, t: np.ndarray, i: np.ndarray, j: np.ndarray,
                 G[0, :, s:e] = P[1][gc][:, None]
                 G[1, :, s:e] = P[2][gc][:, None]
         return V, G
-    R = tris.planes[t]                     # (n, 3, K) row gather
-    V = R[:, 1, :] * di[:, None]
-    V += R[:, 2, :] * dj[:, None]
-    V += R[:, 0, :]
-    if gc:
-        G[0] = R[:, 1, gc].T
-        G[1] = R[:, 2, gc].T
-    return np.ascontiguousarray(V.T), G
+    # many small triangles: gather each plane coefficient per fragment
+    pl = tris.planes
+    tmp = np.empty(n, np.float32)
+    for k in range(K):
+        np.multiply(np.take(pl[1, k], t), di, out=V[k])
+        np.multiply(np.take(pl[2, k], t), dj, out=tmp)
+        np.add(V[k], tmp, out=V[k])
+        np.add(V[k], np.take(pl[0, k], t), out=V[k])
+    for g, k in enumerate(gc):
+        G[0, g] = np.take(pl[1, k], t)
+        G[1, g] = np.take(pl[2, k], t)
+    return V, G
 
 
 def layers(pix: np.ndarray, size: int) -> list:

@@ -18,6 +18,10 @@ from .output import merge_layer, quantize8
 from .vertex import clip_positions, screen_map, texcoords, vertex_colors
 
 
+#: batches at least this large whose pixels tile a contiguous range merge with slices
+DENSE_MIN = 1024
+
+
 def _evaluate(program, units, frags, api, precision, probe):
     """The combiner (texturing included); the empty program is PRIMARY (+ SECONDARY)."""
     if not program.stages:
@@ -175,7 +179,23 @@ class _Draw:
         pix = (j - y0) * W + i
         np.clip(z, 0.0, 1.0, out=z)     # window z is clamped to the depth range [0, 1]
         rs = call.raster
-        for sel in raster.layers(pix, color.shape[1]):
+        lay = raster.layers(pix, color.shape[1])
+        if lay == [None] and pix.size >= DENSE_MIN:
+            p0 = int(pix.min())
+            if int(pix.max()) - p0 + 1 == pix.size:
+                # Dense: the batch is a permutation of a contiguous pixel range. Reorder it
+                # into raster order (one int scatter + gathers) and merge with slices.
+                inv = np.empty(pix.size, np.int64)
+                inv[pix - p0] = np.arange(pix.size)
+                rgba = np.take(rgba, inv, axis=1)
+                z = np.take(z, inv)
+                pj = None
+                if pf:
+                    pj = (probe.y - y0) * W + probe.x - p0
+                    probe.events.extend(stash.pop(pf[0], []))
+                merge_layer(color, depth, slice(p0, p0 + pix.size), rgba, z, rs, probe, pj)
+                return
+        for sel in lay:
             pj = None
             if pf:
                 ppix = (probe.y - y0) * W + probe.x
@@ -237,22 +257,31 @@ class _Draw:
             if lay.back:
                 cols += [c + 8 for c in cols if c < 8]
         colmap = {c: k for k, c in enumerate(cols)}
-        sub = table[:, cols]
-        attr = sub[tris_v]
-        if rs.shade == "flat":
-            fc = [colmap[c] for c in lay.color_cols if c in colmap]
-            if fc:
-                attr[:, :, fc] = sub[prov_v][:, None, fc]
         pv_in = clipmod.inside_points(self.clip, self.planes)
         clipped = not pv_in.all()
-        pos = None
         src = np.arange(tris_v.shape[0])
         edges = eflags
-        if clipped:
+        fc = [colmap[c] for c in lay.color_cols if c in colmap]
+        flat = rs.shade == "flat" and bool(fc)
+        if clipped or outline:
+            # corner-major (T, 3, K) through the clipper
+            sub = table[:, cols]
+            attr = sub[tris_v]
+            if flat:
+                attr[:, :, fc] = sub[prov_v][:, None, fc]
             pos = self.clip[tris_v]
-            pos, attr, src, edges = clipmod.clip_triangles(pos, attr, self.planes, eflags)
-            if pos.shape[0] == 0:
-                return
+            if clipped:
+                pos, attr, src, edges = clipmod.clip_triangles(pos, attr, self.planes, eflags)
+                if pos.shape[0] == 0:
+                    return
+            attrT = None
+        else:
+            # attribute-major (K, 3, T): what set-up wants, straight from the vertex table
+            pos = None
+            subT = np.ascontiguousarray(table[:, cols].T)
+            attrT = subT[:, tris_v.T]
+            if flat:
+                attrT[fc] = subT[fc][:, prov_v][:, None, :]
         xs, ys, zs, invw = self._to_screen(pos, tris_v, clipped)
         area = raster.signed_area(xs, ys)
         if lay.back:
@@ -262,30 +291,32 @@ class _Draw:
             if back.any():
                 for c in range(8):
                     if c in colmap:
-                        attr[back, :, colmap[c]] = attr[back, :, colmap[c + 8]]
+                        if attrT is None:
+                            attr[back, :, colmap[c]] = attr[back, :, colmap[c + 8]]
+                        else:
+                            attrT[colmap[c]][:, back] = attrT[colmap[c + 8]][:, back]
         if outline:
             keep = raster.keep_after_cull(area, rs.cull)
             self.polygon_outline(xs, ys, zs, invw, attr, edges, keep, src)
             return
         const = {c: float(first[c]) for c in ccols if not var[c]}
         front = [c for c in cols if c < 8 or c >= (16 if lay.back else 8)]
-        self.fill(xs, ys, zs, invw, attr[:, :, [colmap[c] for c in front]], front, const, src)
+        fidx = [colmap[c] for c in front]
+        if attrT is None:
+            A = np.ascontiguousarray(attr[:, :, fidx].transpose(2, 1, 0))
+        else:
+            A = attrT if len(fidx) == attrT.shape[0] else attrT[fidx]
+        self.fill(xs, ys, zs, invw, A, front, const, src)
 
     def fill(self, xs, ys, zs, invw, A, vcols, const, src):
-        """A: (T, 3, len(vcols)) corner values of the varying columns ``vcols``."""
+        """A: (len(vcols), 3, T) corner values of the varying columns ``vcols``."""
         fb = self.fb
         lay = self.layout
         persp = not np.all(invw == invw.flat[0])
-        pl = [zs[:, :, None]]
-        if persp:
-            pl.append(invw[:, :, None])
-            pl.append(A * invw[:, :, None])
-        else:
-            pl.append(A)
-        vals = np.concatenate(pl, axis=2)
         base = 2 if persp else 1
         colpos = {int(c): base + k for k, c in enumerate(vcols)}
-        tris = raster.setup(xs, ys, vals, self.smap.c, self.smap.scissor, self.call.raster.cull)
+        tris = raster.setup(xs, ys, zs, invw, A, self.smap.c, self.smap.scissor,
+                            self.call.raster.cull, persp=persp)
         if tris.count == 0:
             return
         gcols = []
