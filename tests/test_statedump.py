@@ -233,7 +233,7 @@ def test_diff_state_command(tmp_path, capsys):
     doc = json.loads(capsys.readouterr().out)
     assert doc["pairs"][0]["cross_api"] is True
     paths = [d[0] for d in doc["pairs"][0]["diffs"]]
-    assert "combiner.unit 1: alpha" in paths and "combiner.unit 0: rgb" not in paths
+    assert "combiner.stage 1: alpha" in paths and "combiner.stage 0: rgb" not in paths
 
 
 # ---------------------------------------------------------------- every trace in traces/

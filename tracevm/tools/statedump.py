@@ -362,13 +362,11 @@ def _neutral(s: Snapshot) -> list:
     if s.neutral:
         return s.neutral
     if s.state.get("api") != "d3d":
-        return s.program
+        return [("stage " + ln[len("unit "):]) if ln.startswith("unit ") else ln for ln in s.program]
     rep = (("diffuse", "primary"), ("specular:", "color sum:"), ("specular", "secondary"),
            ("cur.", "prev."), ("tfactor", "envcolor"))
     out = []
     for ln in s.program:
-        if ln.startswith("stage "):
-            ln = "unit " + ln[len("stage "):]
         for a, b in rep:
             ln = ln.replace(a, b)
         out.append(ln)
