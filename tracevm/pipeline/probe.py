@@ -23,6 +23,8 @@ def _plain(v):
         return v.item()
     if isinstance(v, (list, tuple)):
         return type(v)(_plain(x) for x in v)
+    if isinstance(v, dict):
+        return {k: _plain(x) for k, x in v.items()}
     return v
 
 
