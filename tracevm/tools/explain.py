@@ -321,14 +321,16 @@ def build_layout(program: CombinerProgram, raster, api: str, title: str = "",
     a bump stage spans both pipes), then the blender box."""
     L = _Layout()
     names = _api_names(api)
-    left, col_w, gap, label_w = 16, 300, 24, 128
+    left, col_w, gap, label_w = 16, 300, 24, 150
     x_rgb = left + label_w
     x_a = x_rgb + col_w + gap
     right = x_a + col_w
     y = 14
     if title:
-        L.text(left, y + 13, title, size=14, bold=True)
-        y += 28
+        for k, part in enumerate(textwrap.wrap(title, int((right - left) / 8.0)) or [title]):
+            L.text(left, y + 13 + 19 * k, part, size=14, bold=True)
+            y += 19
+        y += 9
     # Inputs: the iterated colour enters both pipes.
     L.rect(x_rgb + 60, y, x_a + col_w - 60, y + 28, fill="#eef3ff")
     L.text((x_rgb + right) / 2, y + 19, f"{names[Source.PRIMARY]} (iterated colour)",
@@ -373,8 +375,8 @@ def build_layout(program: CombinerProgram, raster, api: str, title: str = "",
             L.rect(left, y + 26, left + label_w - 24, y + 26 + (40 if tex else 24), fill="#eefbea")
             L.text(left + 6, y + 43, f"tex{st.unit}")
             if tex is not None:
-                L.text(left + 6, y + 60, f"{tex.width}x{tex.height} {tex.format or tex.base_format}"[:16],
-                       size=11)
+                L.text(left + 6, y + 60, f"{tex.width}x{tex.height} {tex.format or tex.base_format}"[:18],
+                       size=10)
             L.arrow(left + label_w - 24, y + 38, x_rgb, y + 38)
         y_prev = y + h
         y += h + 26
@@ -587,7 +589,9 @@ def cmd_explain(args: argparse.Namespace) -> int:
         sys.stdout.flush()
         d, n = draws[-1]
         try:
-            write_picture(d, out, f"{os.path.basename(args.trace)}: {draw_heading(d, n)}")
+            line = f", line {d.span.line}" if getattr(d.span, "line", None) else ""
+            write_picture(d, out, f"{os.path.basename(args.trace)}: draw at call {d.call_no} "
+                                  f"({n or 'draw'}{line})")
         except OSError as e:
             return report_error(e)
         print(f"wrote {out}", file=sys.stderr)
