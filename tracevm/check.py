@@ -338,6 +338,14 @@ class Checker:
 
 def check_program(program: ast.Program) -> tuple[list[Diagnostic], Optional[str]]:
     """Statically check a program: (diagnostics, the API it drives or None)."""
+    import sys
     c = Checker(program)
-    diags = c.run()
+    # The parser allows expressions about 500 levels deep; walking them takes a few frames
+    # per level.
+    old = sys.getrecursionlimit()
+    sys.setrecursionlimit(max(old, 20000))
+    try:
+        diags = c.run()
+    finally:
+        sys.setrecursionlimit(old)
     return diags, c.api
