@@ -180,18 +180,19 @@ def builtin_scenes():
 # running
 # ---------------------------------------------------------------------------------------
 def measure(factory, frames: int = 7):
-    """(median ms, min ms, peak traced MiB) of one scene."""
+    """(median ms, min ms, peak traced MiB) of one scene. The memory figure covers
+    start-up (framebuffer, textures, vertex data) and one frame."""
+    tracemalloc.start()
     frame = factory()
-    frame()                                    # warm-up (imports, caches)
+    frame()
+    _, peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    frame()                                    # warm-up outside tracemalloc
     times = []
     for _ in range(frames):
         t0 = time.perf_counter()
         frame()
         times.append((time.perf_counter() - t0) * 1000.0)
-    tracemalloc.start()
-    frame()
-    _, peak = tracemalloc.get_traced_memory()
-    tracemalloc.stop()
     return statistics.median(times), min(times), peak / 2**20
 
 

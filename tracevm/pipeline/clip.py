@@ -198,5 +198,5 @@ def inside_points(pos: np.ndarray, pl: np.ndarray) -> np.ndarray:
     """(n,) bool: points inside every plane (GL 1.5 §2.14.8: a point is clipped whole)."""
     if pos.shape[0] == 0:
         return np.zeros(0, bool)
-    d = pos @ pl[:, :4].T + pl[:, 4]
-    return (d >= 0.0).all(axis=1)
+    d = pl[:, :4] @ pos.T + pl[:, 4:5]          # (P, n): reductions run along n
+    return (d >= 0.0).all(axis=0)

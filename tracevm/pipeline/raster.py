@@ -85,7 +85,7 @@ def keep_after_cull(area: np.ndarray, cull: str) -> np.ndarray:
     return keep
 
 
-SETUP_BLOCK = 16384    # triangles per set-up block (temporaries stay in cache)
+SETUP_BLOCK = 8192     # triangles per set-up block (temporaries stay in cache)
 
 
 def _min3(a):
