@@ -166,9 +166,10 @@ class TraceItem(pytest.Item):
         return super().repr_failure(excinfo, style)
 
     def reportinfo(self):
-        # The domain must not be a suffix of the node id, or pytest's verbose line turns
-        # the dots of "quad.trace::frame.last" into "::".
-        return self.path, 0, f"trace {self.path.name} {self.entry.key}"
+        # The domain heads a failure report. It must not be a suffix of the node id, or
+        # pytest's verbose line turns the dots of "quad.trace::frame.last" into "::"; the
+        # trailing space keeps it from being one.
+        return self.path, 0, f"{self.path.name}::{self.entry.key} "
 
 
 @pytest.fixture
