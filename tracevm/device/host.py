@@ -619,3 +619,15 @@ class Host:
             raise self.fail("tvEncodeVector needs a non-zero vector")
         c = v / n * 0.5 + 0.5
         return int(_pack_argb(np.array([[c[0], c[1], c[2], 1.0]]))[0])
+
+    def tvQuantizeImage(self, image, bits):
+        img = self._obj(image, Image, "the image")
+        b = self._int(bits, "bits")
+        if not 1 <= b <= 16:
+            raise self.fail("tvQuantizeImage needs 1..16 bits per channel")
+        if np.any(img.rgba < 0):
+            # signed maps have API-specific byte rules (texture.py docstring); keep them out
+            raise self.fail("tvQuantizeImage takes unsigned images (this one has negative values)")
+        m = float((1 << b) - 1)
+        # round half up, as _pack_argb packs D3D texels, so both APIs see the same bytes
+        return Image(np.floor(np.clip(img.rgba, 0.0, 1.0) * m + 0.5) / m)

@@ -105,6 +105,10 @@ _LIST = [
        doc="Transform a mesh's positions and normals by a 16-number row-major matrix (row vectors)."),
     _h("tvEncodeVector", _p("x", Float()), _p("y", Float()), _p("z", Float()), ret=Int(),
        doc="A normalised vector as a 0xAARRGGBB colour (v*0.5+0.5), e.g. for TEXTUREFACTOR."),
+    _h("tvQuantizeImage", _p("image", _I), _p("bits", Int()), ret=_I,
+       doc="The image as an application buffer of `bits` bits per channel holds it: every "
+           "channel rounded to the nearest k/(2^bits - 1) (unsigned images only). GL uploads of "
+           "procedural images use it to carry the same texels as D3D's 8-bit formats."),
 ]
 
 HOST_FUNCTIONS: dict[str, Function] = {f.name: f for f in _LIST}
