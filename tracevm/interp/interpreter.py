@@ -134,6 +134,7 @@ class Interpreter:
         self.defines: dict[str, Optional[ast.Expr]] = {}
         self.statements = 0
         self.depth = 0
+        self._call_span: Optional[Span] = None
         self._define_stack: list[str] = []
         for item in program.items:
             if isinstance(item, ast.FunctionDef):
@@ -151,7 +152,10 @@ class Interpreter:
             # A top-level `return;` ends the trace early, like leaving main().
             return
         except RecursionError:
-            raise error("the trace nests too deeply to execute (raise --max-call-depth carefully)")
+            # Python's own stack ran out before --max-call-depth did: still name the call that
+            # went too deep (contract §6: a limit's error is at the statement that crossed it).
+            raise error("the trace nests too deeply to execute (raise --max-call-depth carefully)",
+                        self._call_span)
 
     # ------------------------------------------------------------ statements
 
@@ -500,6 +504,7 @@ class Interpreter:
         if len(e.args) != len(fn.params):
             raise error(f"{fn.name} takes {len(fn.params)} argument(s), {len(e.args)} given", e.span)
         args = self._args(e.args, scope)
+        self._call_span = e.span
         self.depth += 1
         if self.depth > self.limits.max_call_depth:
             self.depth = 0
