@@ -151,3 +151,11 @@ def test_probe_gl_frames_and_command(tmp_path, capsys):
     assert P.cmd_probe(p.parse_args([path, "--pixel", "1,1", "--frame", "5"])) == 1
     assert "frame 5 does not exist" in capsys.readouterr().err
     assert P.cmd_probe(p.parse_args([path, "--pixel", "1x1"])) == 2
+    # --calls keeps only the selected draws (the writer's write stays for the final line)
+    first = rep.draws[0]
+    assert P.cmd_probe(p.parse_args([path, "--pixel", "3,12", "--calls", str(first), "--json"])) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert {e["draw"] for e in doc["events"] if e["kind"] != "write"} == {first}
+    assert doc["writer"] == rep.writer and doc["events"][-1]["kind"] == "write"
+    assert P.cmd_probe(p.parse_args([path, "--pixel", "3,12", "--calls", "1-"])) == 0
+    assert P.cmd_probe(p.parse_args([path, "--pixel", "3,12", "--calls", "oops"])) == 2

@@ -267,9 +267,11 @@ class _Tracker:
 
 
 def run_probe(trace, x: int, y: int, frame: Optional[int] = None, size=None,
-              backend: Optional[str] = None, **run_kw) -> ProbeReport:
+              backend: Optional[str] = None, calls=None, **run_kw) -> ProbeReport:
     """Render ``trace`` with a probe on pixel (x, y) (top-left origin) and build the
     report for ``frame`` (default: the last presented frame, or the end of the trace).
+    ``calls``: a :class:`~tracevm.tools.callset.CallSet`; only the draws it selects are
+    reported (the final value and writer still come from the whole frame).
     Raises TraceError, or ValueError for a pixel or frame the trace does not have."""
     import tracevm.api as tv
     from ..pipeline.probe import PixelProbe
@@ -310,6 +312,12 @@ def run_probe(trace, x: int, y: int, frame: Optional[int] = None, size=None,
     writes = [e for e in events if e.get("kind") == "write"]
     writer = writes[-1].get("draw") if writes else None
     final = tuple(int(v) for v in image[y, x])
+    if calls is not None:
+        keep_writer = [e for e in events if e.get("kind") == "write" and e.get("draw") == writer]
+        events = [e for e in events if calls.contains(e.get("draw", -1), {"draw"})]
+        # the writer's write stays so the final line can still be checked against it
+        if keep_writer and keep_writer[-1] not in events:
+            events.append(keep_writer[-1])
     return ProbeReport(str(trace), x, y, frame, (w, h), events, final, writer,
                        tr.names, tr.spans)
 
@@ -330,6 +338,9 @@ def add_probe_arguments(parser: argparse.ArgumentParser) -> None:
                         help="the pixel, from the top-left corner")
     parser.add_argument("--frame", type=int, default=None, metavar="N",
                         help="frame N (from 0; default: the last presented frame)")
+    parser.add_argument("--calls", default=None, metavar="CALLSET",
+                        help="report only these draws (e.g. 30-40, @file); the final line "
+                             "still names the last writer")
     parser.add_argument("--json", action="store_true", help="the history as JSON")
     from .golden import add_run_options
 
@@ -342,14 +353,17 @@ def cmd_probe(args: argparse.Namespace) -> int:
     from .explain import report_error
     from .golden import run_options
 
+    from .callset import CallSet
+
     try:
         x, y = parse_pixel(args.pixel)
         kw = run_options(args)
-    except ValueError as e:
+        cs = CallSet.parse(args.calls) if getattr(args, "calls", None) else None
+    except ValueError as e:  # CallSetError is a ValueError
         print(f"tracevm probe: error: {e}", file=sys.stderr)
         return 2
     try:
-        rep = run_probe(args.trace, x, y, getattr(args, "frame", None), **kw)
+        rep = run_probe(args.trace, x, y, getattr(args, "frame", None), calls=cs, **kw)
     except (TraceError, OSError) as e:
         return report_error(e)
     except ValueError as e:
