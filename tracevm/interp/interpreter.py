@@ -292,6 +292,10 @@ class Interpreter:
         if t is ast.MethodCall:
             return self._method(e, scope)
         if t is ast.Unary:
+            if e.op == "!":
+                # `if (!pTexture)`: C's ! is "== 0", so a handle (truthy once created) works
+                # like its NULL comparison (contract §2).
+                return 0 if truthy(self.eval(e.operand, scope)) else 1
             v = self._num(self.eval(e.operand, scope), e.operand.span)
             if e.op == "-":
                 return -v
