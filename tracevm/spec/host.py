@@ -72,8 +72,8 @@ _LIST = [
     _h("tvLoadMesh", _p("path", Str()), ret=_M, doc="A mesh from a file (trimesh)."),
     _h("tvGrid", _p("columns", Int()), _p("rows", Int()), _p("size", Float()), ret=_M,
        doc="A flat grid in the z = 0 plane facing +z, texture coordinates 0..1."),
-    _h("tvMeshVertexCount", _p("mesh", _M), ret=Int()),
-    _h("tvMeshIndexCount", _p("mesh", _M), ret=Int()),
+    _h("tvMeshVertexCount", _p("mesh", _M), ret=Int(), doc="The number of vertices."),
+    _h("tvMeshIndexCount", _p("mesh", _M), ret=Int(), doc="The number of indices (3 per triangle)."),
     _h("tvMeshIndices", _p("mesh", _M), ret=Array(Int()), doc="Triangle-list indices."),
     _h("tvMeshVertices", _p("mesh", _M), _p("fvf", Any_()), ret=Array(Float()),
        doc="D3D vertex records in the FVF's order (position, normal, diffuse, specular, "
@@ -109,6 +109,9 @@ _LIST = [
        doc="The image as an application buffer of `bits` bits per channel holds it: every "
            "channel rounded to the nearest k/(2^bits - 1) (unsigned images only). GL uploads of "
            "procedural images use it to carry the same texels as D3D's 8-bit formats."),
+    _h("tvDuDvWithLuminance", _p("dudv", _I), _p("luminance", _I), ret=_I,
+       doc="A du/dv map (R, G) with the luminance image's R as its B: the L of the "
+           "X8L8V8U8 / L6V5U5 formats that D3DTOP_BUMPENVMAPLUMINANCE scales by."),
 ]
 
 HOST_FUNCTIONS: dict[str, Function] = {f.name: f for f in _LIST}
