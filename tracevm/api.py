@@ -176,6 +176,8 @@ def run(trace: Union[Trace, str, Path], *, size: Optional[tuple] = None, backend
     finally:
         sys.setrecursionlimit(old_limit)
     image = device.frames[-1] if device.frames else be.read()
+    if isinstance(backend, str):
+        be.close()  # a backend made here is ours to release (the gl one holds a context)
     result = RunResult(frames=list(device.frames), image=image, warnings=list(device.warnings),
                        draw_count=device.draw_count, call_count=device.call_no,
                        renderer=getattr(be, "renderer", be.name), api=api)
