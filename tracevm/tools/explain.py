@@ -562,9 +562,11 @@ def cmd_explain(args: argparse.Namespace) -> int:
         print(f"tracevm explain: error: {e}", file=sys.stderr)
         return 2
     try:
-        _run_for(args, catcher, kw)
+        res = _run_for(args, catcher, kw)
     except (TraceError, OSError) as e:
         return report_error(e)
+    for d in res.warnings:
+        print(d.format(), file=sys.stderr)
     draws = catcher.draws
     if call is not None:
         later = [r for r in draws if r[0].call_no >= call]

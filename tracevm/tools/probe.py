@@ -189,6 +189,7 @@ class ProbeReport:
     writer: Optional[int]
     draw_names: dict = field(default_factory=dict)   # call_no -> name
     draw_spans: dict = field(default_factory=dict)   # call_no -> "file:line:col"
+    warnings: list = field(default_factory=list)     # the run's API warnings (Diagnostic)
 
     @property
     def draws(self) -> list:
@@ -319,7 +320,7 @@ def run_probe(trace, x: int, y: int, frame: Optional[int] = None, size=None,
         if keep_writer and keep_writer[-1] not in events:
             events.append(keep_writer[-1])
     return ProbeReport(str(trace), x, y, frame, (w, h), events, final, writer,
-                       tr.names, tr.spans)
+                       tr.names, tr.spans, list(res.warnings))
 
 
 def parse_pixel(text: str) -> tuple:
@@ -369,6 +370,8 @@ def cmd_probe(args: argparse.Namespace) -> int:
     except ValueError as e:
         print(f"tracevm probe: error: {e}", file=sys.stderr)
         return 1
+    for d in rep.warnings:
+        print(d.format(), file=sys.stderr)
     if getattr(args, "json", False):
         print(json.dumps(rep.to_json(), indent=2))
     else:

@@ -118,9 +118,9 @@ class StateCollector:
 
 
 def collect(trace: str, callset: Optional[CallSet] = None, size=None,
-            backend: Optional[str] = None, **run_kw) -> list:
+            backend: Optional[str] = None, warnings: Optional[list] = None, **run_kw) -> list:
     """Run ``trace`` and return its :class:`Snapshot` list (``run_kw`` go to
-    ``tracevm.api.run``)."""
+    ``tracevm.api.run``; the run's API warnings are appended to ``warnings``)."""
     import tracevm.api as tv
 
     col = StateCollector(callset)
@@ -130,8 +130,16 @@ def collect(trace: str, callset: Optional[CallSet] = None, size=None,
         kw["size"] = size
     if backend:
         kw["backend"] = backend
-    tv.run(trace, **kw)
+    res = tv.run(trace, **kw)
+    if warnings is not None:
+        warnings.extend(res.warnings)
     return col.snapshots
+
+
+def print_warnings(diags) -> None:
+    """API-level warnings of a run go to stderr, as ``tracevm run`` prints them."""
+    for d in diags:
+        print(d.format(), file=sys.stderr)
 
 
 # ---------------------------------------------------------------- text formatting
@@ -235,8 +243,13 @@ def format_state(state: dict, all_stages: bool = False) -> list:
             for i, t in enumerate(val):
                 out.append(f"  stage {i}: {fmt_value(t)}")
         elif isinstance(val, dict):
+            if not val:
+                out.append(f"{title}: (none)")
+                continue
             out.append(f"{title}:")
             out.extend(_kv_block(val, "  "))
+        elif isinstance(val, list) and not val:
+            out.append(f"{title}: (none)")
         elif _is_matrix(val) or (isinstance(val, list) and val and isinstance(val[0], dict)):
             out.extend(_kv_block({title: val}, ""))
         else:
@@ -462,10 +475,12 @@ def cmd_dump_state(args: argparse.Namespace) -> int:
     except (CallSetError, ValueError) as e:
         print(f"tracevm dump: error: {e}", file=sys.stderr)
         return 2
+    warns: list = []
     try:
-        snaps = collect(args.trace, cs, **kw)
+        snaps = collect(args.trace, cs, warnings=warns, **kw)
     except (TraceError, OSError) as e:
         return report_error(e)
+    print_warnings(warns)
     if getattr(args, "json", False):
         print(snapshots_json(args.trace, snaps))
     elif not snaps:
@@ -486,11 +501,13 @@ def cmd_diff_state(args: argparse.Namespace) -> int:
     except (CallSetError, ValueError) as e:
         print(f"tracevm diff-state: error: {e}", file=sys.stderr)
         return 2
+    warns: list = []
     try:
-        sa = collect(args.trace_a, cs, **kw)
-        sb = collect(args.trace_b, cs, **kw)
+        sa = collect(args.trace_a, cs, warnings=warns, **kw)
+        sb = collect(args.trace_b, cs, warnings=warns, **kw)
     except (TraceError, OSError) as e:
         return report_error(e)
+    print_warnings(warns)
     res = diff_snapshot_lists(sa, sb, getattr(args, "program_only", False))
     if getattr(args, "json", False):
         print(json.dumps({"a": args.trace_a, "b": args.trace_b, **_jsonable(res)}, indent=2))
