@@ -15,7 +15,7 @@ Rules (docs/TOOLS.md):
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 import hashlib
 from typing import Optional
 

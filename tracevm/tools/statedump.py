@@ -13,7 +13,6 @@ from __future__ import annotations
 import argparse
 from dataclasses import dataclass, field
 import json
-import os
 import sys
 from typing import Optional
 
