@@ -381,8 +381,8 @@ def render_keys(trace_path: str, keys, size=None, backend: Optional[str] = None,
                 on_progress=None, **run_kw) -> dict:
     """Run the trace once and return ``{key: (H, W, 4) uint8}`` for every requested key.
 
-    Raises TraceError on trace errors and KeyError-free ``LookupError`` with a readable
-    message when a frame or call never happens."""
+    Raises TraceError on trace errors, and LookupError (with a readable message) when a
+    requested frame or call never happens."""
     import tracevm.api as tv
 
     parsed = [(k, parse_key(k)) for k in keys]
