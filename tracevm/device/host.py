@@ -631,3 +631,13 @@ class Host:
         m = float((1 << b) - 1)
         # round half up, as _pack_argb packs D3D texels, so both APIs see the same bytes
         return Image(np.floor(np.clip(img.rgba, 0.0, 1.0) * m + 0.5) / m)
+
+    def tvDuDvWithLuminance(self, dudv, luminance):
+        d = self._obj(dudv, Image, "the du/dv image")
+        lum = self._obj(luminance, Image, "the luminance image")
+        if d.rgba.shape != lum.rgba.shape or d.rgba.ndim != 3:
+            raise self.fail("tvDuDvWithLuminance: the two images must be 2D and of one size")
+        out = d.rgba.copy()
+        # B is where _encode_d3d takes the L of X8L8V8U8 and L6V5U5 from
+        out[..., 2] = np.clip(lum.rgba[..., 0], 0.0, 1.0)
+        return Image(out)
