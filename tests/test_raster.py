@@ -409,6 +409,24 @@ def test_lines_touch_expected_pixels():
     assert np.flatnonzero(cnt[7]).tolist() == [0, 1, 2, 3] and cnt.sum() == 4
 
 
+def test_lines_follow_the_diamond_exit_rule():
+    # the start lies inside pixel 0's diamond and the segment exits it: pixel 0 is drawn;
+    # the end lies inside pixel 3's diamond: not drawn (GL 1.5 §3.4.1)
+    fb = Framebuffer(8, 8)
+    add_draw(fb, [[0.4, 2, .5, 1], [2.7, 2, .5, 1]], prim="lines")
+    assert np.flatnonzero(counts(fb)[2]).tolist() == [0, 1, 2]
+    # reversed direction: pixel 3 (start side) now exits, pixel 0 holds the end
+    fb = Framebuffer(8, 8)
+    add_draw(fb, [[2.7, 2, .5, 1], [0.4, 2, .5, 1]], prim="lines")
+    assert np.flatnonzero(counts(fb)[2]).tolist() == [1, 2, 3]
+    # a y-major line: one fragment per row, the nearest column
+    fb = Framebuffer(8, 8)
+    add_draw(fb, [[1, 0, .5, 1], [3, 6, .5, 1]], prim="lines")
+    cnt = counts(fb)
+    assert (cnt.sum(axis=1)[:6] == 1).all() and cnt.sum() == 6
+    assert [int(np.flatnonzero(r)[0]) for r in cnt[:6]] == [1, 1, 2, 2, 2, 3]
+
+
 def test_line_colour_interpolation_and_points():
     fb = Framebuffer(8, 1)
     draw(fb, make_call([[0, 0, .5, 1], [8, 0, .5, 1]], [[0, 0, 0, 1], [1, 0, 0, 1]], prim="lines",

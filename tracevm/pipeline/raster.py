@@ -343,19 +343,21 @@ def layers(pix: np.ndarray, size: int) -> list:
 # lines and points
 # ---------------------------------------------------------------------------------------
 def line_fragments(xs: np.ndarray, ys: np.ndarray, c: float, scissor: tuple):
-    """Rasterize (L, 2) screen segments one pixel wide.
+    """Rasterize (L, 2) screen segments one pixel wide with the diamond-exit rule.
 
-    A DDA along the major axis: the segment produces one fragment for every column (x
-    major) or row (y major) whose pixel centre lies in [start, end) along that axis -- the
-    start is included and the end excluded, as GL's diamond-exit rule does for segments
-    between pixel centres (GL 1.5 §3.4.1) and as D3D's line rules do, so connected strips
-    hit their shared vertex once. The minor coordinate is the pixel nearest the line
-    (ties round up). Returns (seg, i, j, t) with t the screen-space parameter in [0, 1)."""
+    GL 1.5 §3.4.1 (and the D3D line rules, which are the same diamond test): pixel f is
+    produced when the segment *exits* the diamond |x - x_f| + |y - y_f| < 1/2 around its
+    sample point, i.e. the exit point lies on the segment (start excluded, end included).
+    For an x-major segment only the nearest row of each column can be hit; per candidate
+    column the exit point along the major axis is solved exactly (u + |e + m u| = 1/2, e the
+    minor offset at the column centre, m the slope), so the rule is vectorised over all
+    columns of all segments. Returns (seg, i, j, t) with t the screen-space parameter of the
+    column centre, clamped to [0, 1]."""
     L = xs.shape[0]
     if L == 0:
         z = np.zeros(0, np.int64)
         return z, z, z, np.zeros(0)
-    u = xs - c
+    u = xs - c                      # pixel-index space: sample of pixel k at k
     v = ys - c
     du = u[:, 1] - u[:, 0]
     dv = v[:, 1] - v[:, 0]
@@ -364,21 +366,42 @@ def line_fragments(xs: np.ndarray, ys: np.ndarray, c: float, scissor: tuple):
     b = np.where(xmaj, u[:, 1], v[:, 1])
     pa = np.where(xmaj, v[:, 0], u[:, 0])         # minor-axis start / end
     pb = np.where(xmaj, v[:, 1], u[:, 1])
-    fwd = b > a
-    first = np.where(fwd, np.ceil(a), np.floor(a))
-    count = np.where(fwd, np.ceil(b) - np.ceil(a), np.floor(a) - np.floor(b)).astype(np.int64)
-    count = np.maximum(count, 0)
+    sgn = np.where(b >= a, 1.0, -1.0)             # walk in the forward direction
+    A = a * sgn
+    B = b * sgn
+    length = B - A
+    with np.errstate(divide="ignore", invalid="ignore"):
+        m = np.where(length > 0, (pb - pa) / length, 0.0)
+    # candidate columns (forward coordinates): A - 1/2 < K <= B
+    k0 = np.floor(A - 0.5) + 1.0
+    k1 = np.floor(B)
+    count = np.maximum(k1 - k0 + 1.0, 0.0).astype(np.int64)
+    count[length <= 0] = 0
     tot = int(count.sum())
     seg = np.repeat(np.arange(L), count)
-    m = np.arange(tot) - np.repeat(np.cumsum(count) - count, count)
-    step = np.where(fwd, 1.0, -1.0)[seg]
-    k = first[seg] + m * step
+    K = k0[seg] + (np.arange(tot) - np.repeat(np.cumsum(count) - count, count))
+    As, Bs, ms = A[seg], B[seg], m[seg]
     with np.errstate(divide="ignore", invalid="ignore"):
-        t = (k - a[seg]) / (b - a)[seg]
-    minor = np.floor(pa[seg] + t * (pb - pa)[seg] + 0.5)
+        t = (K - As) / length[seg]
+    minor = pa[seg] + t * (pb - pa)[seg]
+    row = np.floor(minor + 0.5)
+    # e in [-1/2, 1/2). A line exactly between two rows (e = -1/2) only touches the
+    # diamonds' corners and strictly would produce nothing; like hardware, we perturb it
+    # towards the higher row (GL 1.5 §3.4.1 allows such deviations from the diamond rule).
+    e = minor - row
+    with np.errstate(divide="ignore", invalid="ignore"):
+        u1 = (0.5 - e) / (1.0 + ms)                # exit where e + m u >= 0
+        u2 = (0.5 + e) / (1.0 - ms)                # exit where e + m u < 0
+    v1 = np.isfinite(u1) & (e + ms * u1 >= -1e-12)
+    v2 = np.isfinite(u2) & (e + ms * u2 < 1e-12)
+    uexit = np.maximum(np.where(v1, u1, -np.inf), np.where(v2, u2, -np.inf))
+    xe = K + uexit
+    ok = (xe > As) & (xe <= Bs)
+    seg, K, row, t = seg[ok], K[ok], row[ok], np.clip(t[ok], 0.0, 1.0)
+    k = K * sgn[seg]
     xm = xmaj[seg]
-    i = np.where(xm, k, minor).astype(np.int64)
-    j = np.where(xm, minor, k).astype(np.int64)
+    i = np.where(xm, k, row).astype(np.int64)
+    j = np.where(xm, row, k).astype(np.int64)
     si0, sj0, si1, sj1 = scissor
     ok = (i >= si0) & (i <= si1) & (j >= sj0) & (j <= sj1)
     return seg[ok], i[ok], j[ok], t[ok]
