@@ -35,6 +35,7 @@ def report(final=(192, 160, 143, 191)):
 def test_value_formatting():
     assert P.fmt_color([0.5, 1.0]) == "(0.5000, 1.0000) = (128, 255)"
     assert P.fmt_color([0.5]) == "0.5000 = 128" and P.fmt_color(1.0) == "1.0000 = 255"
+    assert P.fmt_color([-0.25, 0.5, 0.0, 1.0]) == "(-0.2500, 0.5000, 0.0000, 1.0000)"
     assert P.fmt_field("coords", (0.125, 0.375)) == "(0.1250, 0.3750)"
     assert P.fmt_field("rgba8", [1, 2, 3, 4]) == "(1, 2, 3, 4)"
     assert P.fmt_field("primary", [1.0, 0.5, 0.25, 1.0]) == "(1.0000, 0.5000, 0.2500, 1.0000) = (255, 128, 64, 255)"

@@ -37,9 +37,13 @@ def fmt_float(v: float) -> str:
 
 
 def fmt_color(vals) -> str:
-    """``(0.5020, 0.2510, 1.0000) = (128, 64, 255)``: floats and 0-255 integers."""
+    """``(0.5020, 0.2510, 1.0000) = (128, 64, 255)``: floats and 0-255 integers (floats
+    only when a value lies outside [0, 1], e.g. a signed du/dv texel)."""
     vals = list(vals) if isinstance(vals, (list, tuple)) else [vals]
     fl = ", ".join(fmt_float(v) for v in vals)
+    if any(float(v) < 0.0 or float(v) > 1.0 for v in vals):
+        # signed du/dv texels, bump offsets: no 8-bit reading exists
+        return f"({fl})" if len(vals) > 1 else fl
     ints = ", ".join(str(int(round(min(max(float(v), 0.0), 1.0) * 255))) for v in vals)
     if len(vals) == 1:  # an alpha or a scalar: no parentheses
         return f"{fl} = {ints}"
