@@ -150,26 +150,90 @@ def _traces():
     return sorted(p for p in d.rglob("*.trace")) if d.is_dir() else []
 
 
+class _LineMaskBackend:
+    """Wraps the numpy backend and also records, per frame, the pixels that line and point
+    draws (and wireframe fill) cover, dilated by one pixel. GL 1.5 §3.4.1 allows line
+    rasterization other than diamond-exit, and softpipe uses its own algorithm, so those
+    pixels are compared separately."""
+
+    def __init__(self):
+        from dataclasses import replace
+        from tracevm.backends.numpy_backend import NumpyBackend
+        from tracevm.combiner.program import CombinerProgram
+        self._replace = replace
+        self._empty = CombinerProgram(())
+        self.inner = NumpyBackend()
+        self.maskb = NumpyBackend()
+        self.name = "numpy"
+        self.masks = []
+
+    def resize(self, w, h):
+        self.inner.resize(w, h)
+        self.maskb.resize(w, h)
+
+    def clear(self, color, depth, rect=None):
+        self.inner.clear(color, depth, rect)
+
+    def draw(self, call):
+        self.inner.draw(call)
+        if call.primitive in ("lines", "line_strip", "line_loop", "points") or call.raster.fill != "solid":
+            v = call.vertices
+            white = self._replace(v, color=np.ones_like(v.color))
+            vs = self._replace(call.vertex_state, lighting=None)
+            rs = self._replace(call.raster, blend=False, depth_test=False, alpha_test=False, cull="none")
+            self.maskb.draw(self._replace(call, vertices=white, vertex_state=vs, raster=rs,
+                                          program=self._empty))
+
+    def read(self):
+        m = self.maskb.read()[..., 0] > 0
+        grown = m.copy()
+        grown[1:] |= m[:-1]; grown[:-1] |= m[1:]
+        grown[:, 1:] |= m[:, :-1]; grown[:, :-1] |= m[:, 1:]
+        grown[1:, 1:] |= m[:-1, :-1]; grown[:-1, :-1] |= m[1:, 1:]
+        grown[1:, :-1] |= m[:-1, 1:]; grown[:-1, 1:] |= m[1:, :-1]
+        self.masks.append(grown)
+        self.maskb.clear((0.0, 0.0, 0.0, 0.0), None)
+        return self.inner.read()
+
+    def close(self):
+        pass
+
+
 @pytest.mark.parametrize("path", _traces() or [None], ids=lambda p: str(p.relative_to(ROOT)) if p else "none")
 def test_trace_directory_agrees(gl, path):
     if path is None:
         pytest.skip("traces/ holds no traces yet")
     import tracevm.api as tv
     from tracevm.errors import TraceError
+    trace = tv.load(path)
     try:
-        report, code = run_compare(path, ("numpy", "gl"), TRACE_TOL, gl_driver=DRIVER)
+        b = tv.run(trace, backend="gl", gl_driver=DRIVER)
     except TraceError as e:
         msg = str(e)
         if "gl backend:" in msg:
             pytest.skip(f"the driver cannot express this trace: {msg.splitlines()[0]}")
         raise
-    # softpipe sets edges up in float (no 1/256 snapping, unlike llvmpipe and the numpy
-    # rasterizer), so a pixel whose centre lies within float error of a silhouette edge may
-    # be covered on one side only: measured 4 of 65536 pixels on emboss_sphere_d3d (llvmpipe
-    # agrees on coverage there but its colour interpolation is off by up to 3/255). Allow
-    # 1e-4 of the pixels for that, nothing else.
-    budget = max(2, int(1e-4 * report.pixels))
-    assert report.over <= budget, format_report(report)
+    mb = _LineMaskBackend()
+    a = tv.run(trace, backend=mb)
+    fa = a.frames or [a.image]
+    fb = b.frames or [b.image]
+    assert len(fa) == len(fb)
+    masks = mb.masks[-len(fa):] if mb.masks else [np.zeros(fa[0].shape[:2], bool)] * len(fa)
+    for i, (ia, ib) in enumerate(zip(fa, fb)):
+        line = masks[i] if i < len(masks) else np.zeros(ia.shape[:2], bool)
+        d = np.abs(ia.astype(int) - ib.astype(int)).max(axis=2)
+        off = (d > TRACE_TOL) & ~line
+        # softpipe sets edges up in float (no 1/256 snapping, unlike llvmpipe and the numpy
+        # rasterizer), so a silhouette pixel at a near-tie can flip coverage (llvmpipe
+        # agrees on coverage there but its colour interpolation is off by up to 3/255). Allow
+        # 1e-4 of the pixels for that, nothing else.
+        budget = max(2, int(1e-4 * d.size))
+        assert off.sum() <= budget, (
+            f"frame {i}: {int(off.sum())} pixels off the lines differ by more than {TRACE_TOL} "
+            f"(max {int(d[~line].max()) if (~line).any() else 0}) between numpy and {b.renderer}")
+        if line.any():
+            # Line pixels: the algorithms may differ (GL 1.5 §3.4.1), but most must agree.
+            assert (d[line] <= TRACE_TOL).mean() > 0.5, f"frame {i}: line pixels mostly disagree"
 
 
 def test_compare_tool_on_a_trace(tmp_path, gl):

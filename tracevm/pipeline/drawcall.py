@@ -194,9 +194,9 @@ class RasterState:
     color_mask: tuple = (True, True, True, True)
     line_width: float = 1.0
     point_size: float = 1.0
-    # Screen-space (y down) winding of front faces, for GL two-sided lighting. GL's
-    # default glFrontFace(GL_CCW) is counter-clockwise in window coordinates (y up),
-    # i.e. "cw" on screen; glFrontFace(GL_CW) is "ccw".
+    # Winding of front faces as the picture shows it (the same sense as ``cull``), for GL
+    # two-sided lighting: glFrontFace(GL_CCW), GL's default, is "ccw" -- counter-clockwise
+    # in window coordinates is counter-clockwise on screen; glFrontFace(GL_CW) is "cw".
     front_face: str = "cw"
 
 
