@@ -28,6 +28,25 @@ def _num(v) -> str:
     return str(v)
 
 
+_READS_CLIENT_ARRAYS = {"glDrawArrays", "glDrawElements", "glArrayElement", "glDrawArraysEXT",
+                        "glDrawRangeElements"}
+
+
+def _index_paths(arr: ArrayValue) -> list:
+    """The index tuple of each leaf of a (nested) array, in flatten order."""
+    items = arr.items
+    if isinstance(items, np.ndarray):
+        return list(np.ndindex(*items.shape))
+    out = []
+    for i, v in enumerate(items):
+        v = deref(v)
+        if isinstance(v, ArrayValue):
+            out.extend((i,) + p for p in _index_paths(v))
+        else:
+            out.append((i,))
+    return out
+
+
 class CallDumper:
     """Observer that records every executed call and host call as trace text."""
 
@@ -36,10 +55,17 @@ class CallDumper:
         self.names: dict[int, str] = {}
         self.counter = 0
         self.api = api_name
+        # Arrays already written out: id -> (variable, the array, its values when last
+        # written). A trace may change an array after the dump declared it (filling vertex
+        # colours per frame); the changes are written as element assignments before the next
+        # call that can read it, so the replay sees what the original call saw.
+        self._written: dict[int, tuple] = {}
 
     # ------------------------------------------------------------ observer hooks
 
     def on_host_call(self, name, args, result, span) -> None:
+        if any(isinstance(deref(a), ArrayValue) for a in args):
+            self._sync()
         fn = registry.FUNCTIONS.get(name)
         text = f"{name}({', '.join(self._arg(a, p.type if fn and i < len(fn.params) else None) for i, (a, p) in enumerate(zip(args, fn.params if fn else [None] * len(args))))})"
         if result is not None and not isinstance(result, (int, float, str)):
@@ -47,6 +73,9 @@ class CallDumper:
             decl = {"Texture": "LPDIRECT3DTEXTURE2", "Image": "TVIMAGE", "Mesh": "TVMESH"}.get(type(result).__name__, "float")
             suffix = "[]" if isinstance(result, ArrayValue) else ""
             self.lines.append(f"{decl} {var}{suffix} = {text};")
+            if isinstance(result, ArrayValue):
+                # the replayed host call rebuilds the same (possibly nested) shape
+                self._written[id(result)] = (var, result, self._values(result), False)
         else:
             self.lines.append(f"{text};")
 
@@ -57,6 +86,9 @@ class CallDumper:
             return
         if fn is None:
             return
+        # Client vertex arrays are read by the draw, not passed to it (GL 1.5 §2.8).
+        if name in _READS_CLIENT_ARRAYS or any(isinstance(deref(a), ArrayValue) for a in args):
+            self._sync()
         if fn.window_system:
             shown = ""
         else:
@@ -91,7 +123,32 @@ class CallDumper:
         var = self._bind(arr, "a")
         body = ", ".join(self._scalar(v) for v in vals)
         self.lines.append(f"float {var}[] = {{ {body} }};")
+        self._written[id(arr)] = (var, arr, self._values(arr), True)
         return var
+
+    @staticmethod
+    def _values(arr: ArrayValue) -> list:
+        return [deref(v) for v in flatten(arr)]
+
+    def _sync(self) -> None:
+        """Write the elements of already-declared arrays that changed since."""
+        for key, (var, arr, old, flat) in list(self._written.items()):
+            cur = self._values(arr)
+            if len(cur) != len(old):
+                body = ", ".join(self._scalar(v) for v in cur)
+                self.lines.append(f"float {var}[] = {{ {body} }};")
+                flat = True
+            else:
+                paths = None
+                for i, (a, b) in enumerate(zip(old, cur)):
+                    if a is not b and a != b:
+                        if flat:
+                            where = f"[{i}]"
+                        else:
+                            paths = paths if paths is not None else _index_paths(arr)
+                            where = "".join(f"[{j}]" for j in paths[i])
+                        self.lines.append(f"{var}{where} = {self._scalar(b)};")
+            self._written[key] = (var, arr, cur, flat)
 
     def _scalar(self, v) -> str:
         v = deref(v)
