@@ -129,6 +129,18 @@ class ClientArray:
     data: object
 
 
+def _store_precision(rgba: np.ndarray, base: str, ifmt_name) -> np.ndarray:
+    """Texels as the texture stores them: unsigned formats hold 8 bits per component (the
+    RGBA8-class storage Mesa and the hardware of the era chose for the unsized and 8-bit
+    formats), 12- and 16-bit sized formats 16 bits; round to nearest (GL 1.5 §2.14.9,
+    conversion to fixed point). Signed du/dv data stays as converted."""
+    if base == "dudv":
+        return rgba.astype(np.float32)
+    bits = 16 if ifmt_name and (ifmt_name.endswith("12") or ifmt_name.endswith("16")) else 8
+    scale = float((1 << bits) - 1)
+    return (np.floor(np.clip(rgba, 0.0, 1.0) * scale + 0.5) / scale).astype(np.float32)
+
+
 def _names(table: dict) -> set:
     """The canonical names of a spec table's rows."""
     return {sd.name for sd in table.values()}
@@ -1067,7 +1079,7 @@ class GLDevice(Device):
         rgba = self._pixels_to_rgba(pixels, w, h, d, fmt_name, type_name, signed_ok=base == "dudv")
         obj = self._texture_for(self.units[self.active], t)
         obj.target = obj.target or t
-        obj.levels[level] = (rgba.astype(np.float32), base, N(ifmt) or str(ifmt))
+        obj.levels[level] = (_store_precision(rgba, base, N(ifmt)), base, N(ifmt) or str(ifmt))
         if level == 0 and obj.params.get("GL_GENERATE_MIPMAP"):
             obj.levels = {0: obj.levels[0]}
         obj._cache = None
