@@ -45,22 +45,33 @@ def _floor_int(u: np.ndarray) -> np.ndarray:
 
 
 def _lin_split(x, size):
-    u = x * _F32(size) - _F32(0.5)
+    # x is float32 (the caller converts), so the in-place steps round exactly like
+    # ``x * size - 0.5`` and ``u - floor(u)`` written out.
+    u = np.multiply(x, _F32(size), dtype=_F32)
+    u -= _F32(0.5)
     fl = np.floor(u)
     with np.errstate(invalid="ignore"):
         i0 = fl.astype(np.int64)
-    frac = (u - fl).astype(_F32)
-    return i0, i0 + 1, frac
+    u -= fl
+    return i0, i0 + 1, u
+
+
+def _mod(i, size):
+    """``i % size`` in place (floor modulo). For a power-of-two size the two's-complement
+    mask gives the same value for every int64, negative ones included, and is cheaper."""
+    if size & (size - 1) == 0:
+        return np.bitwise_and(i, size - 1, out=i)
+    return np.remainder(i, size, out=i)
 
 
 def _wrap_nearest(x, size):
     # GL REPEAT / D3DTADDRESS_WRAP: only the fractional part counts (GL 1.5 §3.8.7).
-    return _floor_int(x * _F32(size)) % size, None
+    return _mod(_floor_int(x * _F32(size)), size), None
 
 
 def _wrap_linear(x, size):
     i0, i1, f = _lin_split(x, size)
-    return i0 % size, i1 % size, f, None, None
+    return _mod(i0, size), _mod(i1, size), f, None, None
 
 
 def _mirror_index(i, size):
@@ -83,9 +94,15 @@ def _edge_nearest(x, size):
     return np.clip(_floor_int(x * _F32(size)), 0, size - 1), None
 
 
+def _clip_index(i, size):
+    """``np.clip(i, 0, size - 1)`` in place (the ufuncs, without clip's wrapper cost)."""
+    np.maximum(i, 0, out=i)
+    return np.minimum(i, size - 1, out=i)
+
+
 def _edge_linear(x, size):
     i0, i1, f = _lin_split(x, size)
-    return np.clip(i0, 0, size - 1), np.clip(i1, 0, size - 1), f, None, None
+    return _clip_index(i0, size), _clip_index(i1, size), f, None, None
 
 
 def _border_nearest(x, size):
@@ -99,7 +116,7 @@ def _border_linear(x, size):
     i0, i1, f = _lin_split(x, size)
     out0 = (i0 < 0) | (i0 >= size)
     out1 = (i1 < 0) | (i1 >= size)
-    return np.clip(i0, 0, size - 1), np.clip(i1, 0, size - 1), f, out0, out1
+    return _clip_index(i0, size), _clip_index(i1, size), f, out0, out1
 
 
 def _clamp_nearest(x, size):
@@ -158,11 +175,70 @@ def _fetch(plane, idx, outs, border):
     return tex
 
 
+def _apply_border(tex, outs, border):
+    """In place: columns of ``tex`` (4, m) flagged in any of ``outs`` read ``border``."""
+    bad = None
+    for o in outs:
+        if o is not None:
+            bad = o if bad is None else (bad | o)
+    if bad is not None and bad.any():
+        np.copyto(tex, border[:, None], where=bad[None, :])
+
+
+def _bilinear_2d(plane, h, w, s, t, fns, border):
+    """Bilinear filter of one 2D float32 level, the fast form of :func:`_filter_level`.
+
+    The four footprint indices go into one (4, m) index block and all 4 channels of all
+    4 texels come from a single ``np.take``; the weights and the weighted sum are the
+    same float32 operations in the same order as the general path (corner (j0, i0),
+    (j0, i1), (j1, i0), (j1, i1); weight ``wi * wj``; ``acc + term``), so the result is
+    bit-identical. Returns (4, m) float32."""
+    i0, i1, a, oi0, oi1 = fns[0][1](s, w)
+    j0, j1, b, oj0, oj1 = fns[1][1](t, h)
+    m = s.size
+    idx = np.empty((4, m), np.intp)
+    np.multiply(j0, w, out=idx[0])
+    np.add(idx[0], i1, out=idx[1])
+    idx[0] += i0
+    np.multiply(j1, w, out=idx[2])
+    np.add(idx[2], i1, out=idx[3])
+    idx[2] += i0
+    tex = np.take(plane, idx.reshape(-1), axis=1).reshape(4, 4, m)   # channel, corner, m
+    if oi0 is not None or oj0 is not None:
+        for c, outs in enumerate(((oi0, oj0), (oi1, oj0), (oi0, oj1), (oi1, oj1))):
+            _apply_border(tex[:, c], outs, border)
+    a0 = np.subtract(_F32(1), a)          # weight of i0
+    b0 = np.subtract(_F32(1), b)          # weight of j0
+    wt = np.multiply(a0, b0)
+    acc = np.multiply(tex[:, 0], wt)
+    term = np.empty_like(acc)
+    np.multiply(a, b0, out=wt)
+    np.multiply(tex[:, 1], wt, out=term)
+    acc += term
+    np.multiply(a0, b, out=wt)
+    np.multiply(tex[:, 2], wt, out=term)
+    acc += term
+    np.multiply(a, b, out=wt)
+    np.multiply(tex[:, 3], wt, out=term)
+    acc += term
+    return acc
+
+
 def _filter_level(level, s, t, r, linear, fns, border, is3d, collect=None):
     """Sample one planar level ``(4, d, h, w)`` at coordinates ``s, t, r`` (m,) with the
     nearest or (bi/tri)linear filter. Returns (4, m) float32."""
     _, d, h, w = level.shape
     plane = level.reshape(4, -1)
+    if collect is None and not is3d and plane.dtype == _F32:
+        if linear:
+            return _bilinear_2d(plane, h, w, s, t, fns, border)
+        i, oi = fns[0][0](s, w)
+        j, oj = fns[1][0](t, h)
+        j *= w
+        j += i
+        out = np.take(plane, j, axis=1)
+        _apply_border(out, (oi, oj), border)
+        return out
     if not linear:
         i, oi = fns[0][0](s, w)
         j, oj = fns[1][0](t, h)
@@ -248,6 +324,19 @@ def _levels_and_filters(unit, tex, derivs, api, is3d, n):
     return lam, la, lb, f, lin_a, min_lin
 
 
+def _blend_second_level(out, tex, s, t, r, la, lb, f, min_lin, fns, border, is3d, texels):
+    """Second mip level of LINEAR mip filtering, blended into ``out`` by frac(lambda)."""
+    blend = np.nonzero((f > 0) & (lb != la))[0]
+    if blend.size:
+        for lv in np.unique(lb[blend]):
+            sel = blend[lb[blend] == lv]
+            val = _filter_level(tex.levels[int(lv)], s[sel], t[sel], r[sel], min_lin, fns,
+                                border, is3d, texels)
+            fw = f[sel][None, :]
+            out[:, sel] = out[:, sel] * (_F32(1) - fw) + val * fw
+    return out
+
+
 def _sample_texture(unit, tex, coords, derivs, api, collect=None):
     n = coords.shape[1]
     is3d = unit.target == "3d" or tex.target == "3d"
@@ -256,9 +345,23 @@ def _sample_texture(unit, tex, coords, derivs, api, collect=None):
     s = coords[0].astype(_F32, copy=False)
     t = coords[1].astype(_F32, copy=False)
     r = coords[2].astype(_F32, copy=False) if coords.shape[0] > 2 else np.zeros(n, _F32)
+    if derivs is None and collect is None:
+        # No derivatives: every fragment reads the base level with the magnification
+        # filter (the general path's single-key case, without building per-fragment keys).
+        last = len(tex.levels) - 1
+        q = int(np.clip(min(int(unit.max_level), last), 0, last))
+        base = int(np.clip(int(unit.base_level), 0, q))
+        return _filter_level(tex.levels[base], s, t, r, unit.mag_filter == "linear", fns,
+                             border, is3d).astype(_F32, copy=False)
     lam, la, lb, f, lin_a, min_lin = _levels_and_filters(unit, tex, derivs, api, is3d, n)
     texels = [] if collect is not None else None
 
+    if collect is None and n and la.min() == la.max() and lin_a.min() == lin_a.max():
+        # One level and one filter for the whole batch (the common case): no key sort.
+        out = _filter_level(tex.levels[int(la[0])], s, t, r, bool(lin_a[0]), fns, border,
+                            is3d).astype(_F32, copy=False)
+        return _blend_second_level(out, tex, s, t, r, la, lb, f, min_lin, fns, border, is3d,
+                                   None)
     out = np.empty((4, n), _F32)
     key = la * 2 + lin_a.astype(np.int64)
     for kv in np.unique(key):
@@ -271,15 +374,7 @@ def _sample_texture(unit, tex, coords, derivs, api, collect=None):
             out[:] = val
         else:
             out[:, sel] = val
-    # Second mip level of LINEAR mip filtering, blended by frac(lambda).
-    blend = np.nonzero((f > 0) & (lb != la))[0]
-    if blend.size:
-        for lv in np.unique(lb[blend]):
-            sel = blend[lb[blend] == lv]
-            val = _filter_level(tex.levels[int(lv)], s[sel], t[sel], r[sel], min_lin, fns,
-                                border, is3d, texels)
-            fw = f[sel][None, :]
-            out[:, sel] = out[:, sel] * (_F32(1) - fw) + val * fw
+    out = _blend_second_level(out, tex, s, t, r, la, lb, f, min_lin, fns, border, is3d, texels)
     if collect is not None:
         collect["lod"] = 0.0 if lam is None else float(lam[0])
         collect["level"] = int(la[0]) if lb[0] == la[0] or f[0] == 0 else [int(la[0]), int(lb[0])]
