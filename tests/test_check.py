@@ -106,9 +106,11 @@ def test_every_error_is_reported_not_just_the_first():
     assert [d.span.line for d in errs] == [1, 2, 3]
 
 
-@pytest.mark.xfail(strict=True, reason="spec/enums defines no D3DFMT_* names, so a texture format "
-                   "given as a name (contract §3: 'FORMAT is a string or name ... the D3DFMT_ "
-                   "prefix is optional') is an unknown name; owner: spec/enums.py")
 def test_texture_format_may_be_a_name():
+    # contract §3: FORMAT is a string or name; the D3DFMT_ prefix is optional
     assert errors('LPDIRECT3DTEXTURE2 t = tvCreateTexture(1, 1, D3DFMT_A8R8G8B8, { 0xFFFFFFFF });') == []
     assert errors('LPDIRECT3DTEXTURE2 t = tvCreateTexture(1, 1, A8R8G8B8, { 0xFFFFFFFF });') == []
+    import tracevm.api as tv
+    for fmt in ("D3DFMT_V8U8", "V8U8", '"V8U8"', '"D3DFMT_V8U8"'):
+        r = tv.run(tv.loads(f"LPDIRECT3DTEXTURE2 t = tvCreateTexture(1, 1, {fmt}, {{ 0x7F81 }});"))
+        assert not r.warnings

@@ -187,6 +187,16 @@ _d3d("D3DVBLEND", "D3DVBLEND_", [("DISABLE", 0), ("1WEIGHT", 1), ("2WEIGHTS", 2)
 _d3d("D3DPT", "D3DPT_", [("POINTLIST", 1), ("LINELIST", 2), ("LINESTRIP", 3),
                          ("TRIANGLELIST", 4), ("TRIANGLESTRIP", 5), ("TRIANGLEFAN", 6)])
 # d3dtypes.h also has D3DLIGHT_GLSPOT 5; the DX7 docs list only the first four
+# Texture formats for tvCreateTexture / tvTextureFromImage. DX6/7 describe formats with a
+# DDPIXELFORMAT, not an enum; the names and values are DX8's D3DFORMAT (d3d8types.h), which
+# period code and the contract use to name them. The bare spellings (A8R8G8B8) are aliases:
+# the contract lets a trace name a format with or without the D3DFMT_ prefix.
+_D3DFMT = [("A8R8G8B8", 21), ("X8R8G8B8", 22), ("R5G6B5", 23), ("A1R5G5B5", 25),
+           ("A4R4G4B4", 26), ("A8", 28), ("L8", 50), ("A8L8", 51), ("V8U8", 60),
+           ("L6V5U5", 61), ("X8L8V8U8", 62)]
+_d3d("D3DFORMAT", "D3DFMT_", _D3DFMT)
+for _n, _v in _D3DFMT:
+    _add(_n, _v, "D3DFORMAT", "d3d")
 _d3d("D3DLIGHTTYPE", "D3DLIGHT_", [("POINT", 1), ("SPOT", 2), ("DIRECTIONAL", 3),
                                    ("PARALLELPOINT", 4), ("GLSPOT", 5)])
 
