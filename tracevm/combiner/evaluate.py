@@ -111,7 +111,13 @@ class _Texels:
         if ls is not None:
             # BUMPENVMAPLUMINANCE: Wine scales all four components (semantics.md §2.4).
             val = val * ls[None, :]
-        val = self.quant(np.clip(val, 0.0, 1.0))
+        if val is self.raw_cache.get(u):
+            # The raw texel is read again only through this cache entry, so clamp it in
+            # place and forget it (a later raw() read samples afresh).
+            del self.raw_cache[u]
+            val = self.quant(np.clip(val, 0.0, 1.0, out=val))
+        else:
+            val = self.quant(np.clip(val, 0.0, 1.0))
         self.color_cache[u] = val
         return val
 
@@ -157,6 +163,13 @@ def _alpha_operand(operand, src):
     return (_ONE - v) if operand.invert else v
 
 
+def _scale_clamp(x, scale: float, out: np.ndarray) -> None:
+    """``out[:] = clamp(x * scale, 0, 1)``; a scale of 1 is skipped (x * 1 == x exactly)."""
+    if scale != 1.0:
+        x = x * _F32(scale)
+    np.clip(x, 0.0, 1.0, out=out)
+
+
 def _apply(op: Op, a, n_rgb: Optional[int]):
     """``f(args)`` of program.py's table. For DOT3, ``a`` are RGB planes; ``n_rgb`` is None
     for the RGB group (result replicated as (1, n)) or "alpha" mode (result (n,))."""
@@ -167,7 +180,9 @@ def _apply(op: Op, a, n_rgb: Optional[int]):
     if op is Op.ADD:
         return a[0] + a[1]
     if op is Op.ADD_SIGNED:
-        return a[0] + a[1] - _HALF
+        r = a[0] + a[1]
+        r -= _HALF
+        return r
     if op is Op.SUBTRACT:
         return a[0] - a[1]
     if op is Op.INTERPOLATE:
@@ -216,7 +231,11 @@ def evaluate(program: CombinerProgram, units: list, frags, *, api: str,
     n = frags.n
     quant = quantize_unorm8 if precision == "unorm8" else _identity
     primary = quant(np.clip(np.asarray(frags.primary, _F32), 0.0, 1.0))
-    secondary = quant(np.clip(np.asarray(frags.secondary, _F32), 0.0, 1.0))
+    if program.specular_add or any(op.source is Source.SECONDARY for st in program.stages
+                                   for ch in (st.rgb, st.alpha) for op in ch.args):
+        secondary = quant(np.clip(np.asarray(frags.secondary, _F32), 0.0, 1.0))
+    else:
+        secondary = None          # never read: no stage sources it, no colour sum
     pidx = getattr(probe, "index", None) if probe is not None else None
     if pidx is not None and not (0 <= pidx < n):
         pidx = None
@@ -273,8 +292,8 @@ def evaluate(program: CombinerProgram, units: list, frags, *, api: str,
             alpha = _apply(st.alpha.op, alpha_args, "alpha")
         res = np.empty((4, n), _F32)
         # Scale before clamp (GL 1.5 §3.8.13, Wine).
-        res[0:3] = np.clip(rgb * _F32(st.rgb.scale), 0.0, 1.0)
-        res[3] = np.clip(alpha * _F32(st.alpha.scale), 0.0, 1.0)
+        _scale_clamp(rgb, st.rgb.scale, res[0:3])
+        _scale_clamp(alpha, st.alpha.scale, res[3])
         res = quant(res)
         if rec:
             aw = 3 if st.alpha.op is Op.DOT3 else 1
