@@ -114,3 +114,40 @@ def test_texture_format_may_be_a_name():
     for fmt in ("D3DFMT_V8U8", "V8U8", '"V8U8"', '"D3DFMT_V8U8"'):
         r = tv.run(tv.loads(f"LPDIRECT3DTEXTURE2 t = tvCreateTexture(1, 1, {fmt}, {{ 0x7F81 }});"))
         assert not r.warnings
+
+
+def _warnings(text: str) -> list:
+    import tracevm.api as tv
+    return [d for d in tv.check(tv.loads(text)) if d.severity == "warning"]
+
+
+@pytest.mark.parametrize("text, fragment, col", [
+    ("pd3dDevice->SetTextureStageState(99, D3DTSS_COLOROP, D3DTOP_MODULATE);", "stage 99 is out of range", 34),
+    ("pd3dDevice->SetTextureStageState(0, 77, 1);", "77 is not a DX6/7 texture stage state", 37),
+    ("pd3dDevice->SetTextureStageState(0, D3DTSS_COLOROP, 99);", "99 is not a valid value for D3DTSS_COLOROP", 53),
+    ("pd3dDevice->SetTexture(8, NULL);", "stage 8 is out of range", 24),
+    ("pd3dDevice->SetRenderState(D3DRENDERSTATE_ZFUNC, 42);", "42 is not a valid value for D3DRENDERSTATE_ZFUNC", 50),
+    ("glTexEnvi(GL_TEXTURE_ENV, GL_TEXTURE_ENV_MODE, GL_LINEAR);", "GL_LINEAR is not a valid value for GL_TEXTURE_ENV_MODE", 48),
+    ("glTexEnvf(GL_TEXTURE_ENV, GL_RGB_SCALE, 3.0);", "GL_RGB_SCALE must be 1.0, 2.0 or 4.0", 41),
+    ("glTexEnvi(GL_TEXTURE_ENV, GL_COMBINE_ALPHA, GL_DOT3_RGB);", "GL_DOT3_RGB is not a valid value for GL_COMBINE_ALPHA", 45),
+    ("glEnable(GL_TEXTURE_ENV);", "GL_TEXTURE_ENV is not a capability", 10),
+    ("glActiveTexture(GL_TEXTURE9);", "GL_TEXTURE9 is not one of the 8 texture units", 17),
+    ("glBlendFunc(GL_ONE, GL_SRC_ALPHA_SATURATE);", "not a valid destination blend factor", 21),
+])
+def test_literal_api_values_warn_statically(text, fragment, col):
+    ws = _warnings(text)
+    assert len(ws) == 1 and fragment in ws[0].message, [w.message for w in ws]
+    assert (ws[0].span.line, ws[0].span.col) == (1, col)
+    assert not errors(text)
+
+
+@pytest.mark.parametrize("text", [
+    "pd3dDevice->SetTextureStageState(7, D3DTSS_COLORARG1, D3DTA_TEXTURE | D3DTA_COMPLEMENT);",
+    "pd3dDevice->SetTextureStageState(0, D3DTSS_BUMPENVMAT00, 0x3E800000);",
+    "glTexEnvi(GL_TEXTURE_ENV, GL_TEXTURE_ENV_MODE, GL_REPLACE_EXT);",
+    "glTexEnvf(GL_TEXTURE_ENV, GL_RGB_SCALE, 4.0);",
+    "glTexEnvi(GL_TEXTURE_ENV, GL_SOURCE0_RGB, GL_TEXTURE7);",
+    "int s = 99; pd3dDevice->SetTextureStageState(s, D3DTSS_COLOROP, D3DTOP_MODULATE);",
+])
+def test_valid_or_unknowable_values_do_not_warn(text):
+    assert _warnings(text) == []

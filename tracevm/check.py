@@ -167,7 +167,7 @@ class Checker:
                 self.diags = saved
         t = type(e)
         if t is ast.Num:
-            return Kind("num", value=e.value if isinstance(e.value, int) else None)
+            return Kind("num", value=e.value)
         if t is ast.Str:
             return STR
         if t is ast.Name:
@@ -306,12 +306,88 @@ class Checker:
                 kk = kinds[ki[0]]
                 if kk.value is None or kk.what not in ("const", "num"):
                     continue
-                case = t.cases.get(kk.value)
+                case = t.cases.get(kk.value) if isinstance(kk.value, int) else None
                 if case is None:
                     continue  # unknown state: the API rejects it at run time (a warning)
                 self._kind_fits(fn, p, case, a, k, state=kk.name or str(kk.value))
             else:
                 self._kind_fits(fn, p, t, a, k)
+        self._literal_values(fn, args, kinds)
+
+    # ------------------------------------------------------------ literal API values
+
+    def warn(self, msg: str, span: Span) -> None:
+        self.diags.append(Diagnostic("warning", msg + "; the API will reject the call when it runs", span))
+
+    def _literal_values(self, fn, args, kinds) -> None:
+        """Warn about literal values the API will reject at run time (contract §6: stage
+        99, an unknown state, an enum GL does not accept for that pname); ``--strict``
+        makes them errors."""
+        from .spec import d3d as d3d_spec, enums, gl as gl_spec
+        lit = [k.value if k.what in ("num", "const") and isinstance(k.value, (int, float)) else None
+               for k in kinds]
+        name = fn.canonical
+
+        def stage_ok(i):
+            v = lit[i]
+            if isinstance(v, int) and not 0 <= v < d3d_spec.MAX_STAGES:
+                self.warn(f"texture stage {v} is out of range (DX6/7 devices have stages "
+                          f"0-{d3d_spec.MAX_STAGES - 1})", args[i].span)
+
+        if name in ("SetTextureStageState", "GetTextureStageState"):
+            stage_ok(0)
+            st = lit[1]
+            sd = d3d_spec.TEXTURE_STAGE_STATES.get(st) if isinstance(st, int) else None
+            if isinstance(st, int) and sd is None:
+                self.warn(f"{st} is not a DX6/7 texture stage state", args[1].span)
+            if name == "SetTextureStageState" and sd is not None and isinstance(lit[2], int):
+                self._legal(sd, lit[2], args[2].span)
+        elif name in ("SetTexture", "GetTexture"):
+            stage_ok(0)
+        elif name in ("SetRenderState", "GetRenderState"):
+            st = lit[0]
+            sd = d3d_spec.RENDER_STATES.get(st) if isinstance(st, int) else None
+            if isinstance(st, int) and sd is None:
+                self.warn(f"{st} is not a DX6/7 render state", args[0].span)
+            if name == "SetRenderState" and sd is not None and len(lit) > 1 and isinstance(lit[1], int):
+                self._legal(sd, lit[1], args[1].span)
+        elif name in ("glTexEnvf", "glTexEnvi") and len(lit) == 3:
+            pn = lit[1]
+            sd = gl_spec.TEXENV_PNAMES.get(pn) if isinstance(pn, int) else None
+            if isinstance(pn, int) and sd is None:
+                self.warn(f"{enums.name_of('GLenum', pn) or pn} is not a texture environment parameter",
+                          args[1].span)
+            if sd is not None and lit[2] is not None and sd.legal is not None:
+                v = lit[2]
+                if sd.name in ("GL_RGB_SCALE", "GL_ALPHA_SCALE"):
+                    if float(v) not in (1.0, 2.0, 4.0):
+                        self.warn(f"{sd.name} must be 1.0, 2.0 or 4.0, not {v} (GL_INVALID_VALUE)",
+                                  args[2].span)
+                elif float(v).is_integer() and int(v) not in sd.legal and not (
+                        sd.name == "GL_TEXTURE_ENV_MODE" and enums.name_of("GLenum", int(v)) == "GL_REPLACE_EXT"):
+                    shown = enums.name_of("GLenum", int(v)) or v
+                    self.warn(f"{shown} is not a valid value for {sd.name} (GL_INVALID_ENUM)", args[2].span)
+        elif name in ("glEnable", "glDisable", "glIsEnabled") and isinstance(lit[0], int):
+            if lit[0] not in gl_spec.ENABLE_CAPS:
+                self.warn(f"{enums.name_of('GLenum', lit[0]) or lit[0]} is not a capability "
+                          "glEnable accepts (GL_INVALID_ENUM)", args[0].span)
+        elif name in ("glActiveTexture", "glClientActiveTexture") and isinstance(lit[0], int):
+            if lit[0] not in gl_spec.TEXTURE_UNITS:
+                self.warn(f"{enums.name_of('GLenum', lit[0]) or lit[0]} is not one of the 8 texture "
+                          "units (GL_INVALID_ENUM)", args[0].span)
+        elif name == "glBlendFunc":
+            for i, legal in ((0, gl_spec.BLEND_SRC_FACTORS), (1, gl_spec.BLEND_DST_FACTORS)):
+                if isinstance(lit[i], int) and lit[i] not in legal:
+                    self.warn(f"{enums.name_of('GLenum', lit[i]) or lit[i]} is not a valid "
+                              f"{'source' if i == 0 else 'destination'} blend factor (GL_INVALID_ENUM)",
+                              args[i].span)
+
+    def _legal(self, sd, v: int, span: Span) -> None:
+        from .spec.types import Enum as EnumT, Flags as FlagsT
+        if sd.legal is None or not isinstance(sd.type, (EnumT, FlagsT)):
+            return
+        if v not in sd.legal:
+            self.warn(f"{v} is not a valid value for {sd.name}", span)
 
     def _kind_fits(self, fn, p, t, a, k: Kind, state: Optional[str] = None) -> None:
         where = f"the value of {state}" if state else f"'{p.name}' of {fn.name}"
