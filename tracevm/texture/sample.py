@@ -211,16 +211,12 @@ def _bilinear_2d(plane, h, w, s, t, fns, border):
     b0 = np.subtract(_F32(1), b)          # weight of j0
     wt = np.multiply(a0, b0)
     acc = np.multiply(tex[:, 0], wt)
-    term = np.empty_like(acc)
-    np.multiply(a, b0, out=wt)
-    np.multiply(tex[:, 1], wt, out=term)
-    acc += term
-    np.multiply(a0, b, out=wt)
-    np.multiply(tex[:, 2], wt, out=term)
-    acc += term
-    np.multiply(a, b, out=wt)
-    np.multiply(tex[:, 3], wt, out=term)
-    acc += term
+    # the gathered block is ours: weight the other corners in place (no term temporary)
+    for c, (wa, wb) in enumerate(((a, b0), (a0, b), (a, b)), 1):
+        np.multiply(wa, wb, out=wt)
+        term = tex[:, c]
+        term *= wt
+        acc += term
     return acc
 
 
@@ -278,8 +274,8 @@ def _levels_and_filters(unit, tex, derivs, api, is3d, n):
     blend (n,) float32, linear_a (n,) bool, linear_b bool)."""
     levels = tex.levels
     last = len(levels) - 1
-    q = int(np.clip(min(int(unit.max_level), last), 0, last))
-    base = int(np.clip(int(unit.base_level), 0, q))
+    q = min(max(min(int(unit.max_level), last), 0), last)
+    base = min(max(int(unit.base_level), 0), q)
     mag_lin = unit.mag_filter == "linear"
     min_lin = unit.min_filter == "linear"
     if derivs is None:
@@ -349,8 +345,8 @@ def _sample_texture(unit, tex, coords, derivs, api, collect=None):
         # No derivatives: every fragment reads the base level with the magnification
         # filter (the general path's single-key case, without building per-fragment keys).
         last = len(tex.levels) - 1
-        q = int(np.clip(min(int(unit.max_level), last), 0, last))
-        base = int(np.clip(int(unit.base_level), 0, q))
+        q = min(max(min(int(unit.max_level), last), 0), last)      # np.clip on scalars
+        base = min(max(int(unit.base_level), 0), q)
         return _filter_level(tex.levels[base], s, t, r, unit.mag_filter == "linear", fns,
                              border, is3d).astype(_F32, copy=False)
     lam, la, lb, f, lin_a, min_lin = _levels_and_filters(unit, tex, derivs, api, is3d, n)
