@@ -78,8 +78,22 @@ def run_calls(src: str, **kw) -> Calls:
     ("7.0 / 2", 3.5), ("7 / 2.0", 3.5), ("1 / 4 * 4", 0),
 ])
 def test_c_integer_division_and_modulo(expr, want):
+    # the division happens in the operands' types; the float declaration converts after
     r = var(f"int dummy = 0; float r = {expr};")
-    assert r == want and type(r) is type(want)
+    assert r == want and type(r) is float
+
+
+def test_declared_numeric_types_convert_like_c():
+    # `float x = 1;` holds 1.0, so x / 2 is 0.5, as period code expects; int truncates
+    assert var("float x = 1; float r = x / 2;") == 0.5
+    assert var("int i = 7.9; int r = i;") == 7
+    assert var("float Half(float v) { return v / 2; } float r = Half(1);") == 0.5
+    assert var("float a[2]; a[0] = 3; float r = a[0] / 2;") == 1.5
+    assert var("float x = 0; x = 3; float r = x / 2;") == 1.5
+    assert var("DWORD d = -1; DWORD r = d;") == 0xFFFFFFFF
+    assert var("BYTE b = 300; int r = b;") == 300 & 0xFF
+    # unknown and record types: the value decides
+    assert var("D3DVALUE_LIKE x = 1; int r = x / 2;") == 0
 
 
 @pytest.mark.parametrize("expr,want", [
@@ -199,7 +213,7 @@ def test_float_bits_reach_the_device_as_the_float():
     ("(GLubyte)255", 255), ("(double)1", 1.0), ("(D3DVALUE)2", 2.0),
 ])
 def test_casts(expr, want):
-    r = var(f"float r = {expr};")
+    r = var(f"RESULT r = {expr};")   # a type name tracevm does not know: the value decides
     assert r == want and type(r) is type(want)
 
 

@@ -13,7 +13,8 @@ from typing import Any, Optional
 
 from ..errors import Diagnostic, Span, TraceError, error
 from ..syntax import ast
-from .values import ArrayValue, Ref, bits_float, deref, float_bits, truthy, type_label
+from .values import (ArrayValue, Ref, _FLOAT_TYPES, _SIGNED_INT, _UNSIGNED_MASK, _base_type,
+                     bits_float, cast_value, deref, float_bits, scalar_ctype, truthy, type_label)
 
 
 @dataclass
@@ -33,10 +34,13 @@ class _Return(Exception):
 
 
 class Scope:
-    __slots__ = ("vars", "parent")
+    __slots__ = ("vars", "types", "parent")
 
     def __init__(self, parent: Optional["Scope"] = None):
         self.vars: dict[str, Any] = {}
+        # Declared C numeric types: `float x = 1;` holds 1.0 and later assignments convert,
+        # so integer division in period code behaves as in C.
+        self.types: dict[str, str] = {}
         self.parent = parent
 
     def lookup(self, name: str) -> Optional["Scope"]:
@@ -46,46 +50,6 @@ class Scope:
                 return s
             s = s.parent
         return None
-
-
-# Integer-valued C type names: a cast to one of them truncates (and masks the unsigned ones).
-_UNSIGNED_MASK = {
-    "DWORD": 0xFFFFFFFF, "UINT": 0xFFFFFFFF, "ULONG": 0xFFFFFFFF, "unsigned": 0xFFFFFFFF,
-    "unsigned int": 0xFFFFFFFF, "unsigned long": 0xFFFFFFFF, "GLuint": 0xFFFFFFFF,
-    "GLenum": 0xFFFFFFFF, "GLbitfield": 0xFFFFFFFF, "D3DCOLOR": 0xFFFFFFFF,
-    "WORD": 0xFFFF, "unsigned short": 0xFFFF, "GLushort": 0xFFFF,
-    "BYTE": 0xFF, "unsigned char": 0xFF, "GLubyte": 0xFF, "UCHAR": 0xFF,
-}
-_SIGNED_INT = {"int", "long", "short", "char", "INT", "LONG", "GLint", "GLsizei", "GLshort",
-               "GLbyte", "BOOL", "GLboolean", "HRESULT", "signed", "signed int", "bool"}
-_FLOAT_TYPES = {"float", "double", "FLOAT", "D3DVALUE", "GLfloat", "GLdouble", "GLclampf",
-                "GLclampd"}
-
-
-def _base_type(type_name: str) -> str:
-    t = type_name.replace("const ", "").replace("static ", "").strip()
-    return t
-
-
-def cast_value(type_name: str, v):
-    """Apply a C value cast ``(type_name)v``; pointer and unknown types leave v alone."""
-    t = _base_type(type_name)
-    if t.endswith("*"):
-        return v
-    if not isinstance(v, (int, float)):
-        return v
-    if t in _FLOAT_TYPES:
-        return float(v)
-    if t in _UNSIGNED_MASK:
-        return int(v) & _UNSIGNED_MASK[t]
-    if t in _SIGNED_INT:
-        iv = int(v)
-        if t in ("short", "GLshort"):
-            iv = ((iv + 0x8000) & 0xFFFF) - 0x8000
-        elif t in ("char", "GLbyte"):
-            iv = ((iv + 0x80) & 0xFF) - 0x80
-        return iv
-    return v
 
 
 def _c_div(a, b):
@@ -171,8 +135,13 @@ class Interpreter:
         if t is ast.ExprStmt:
             self.eval(st.expr, scope)
         elif t is ast.Decl:
+            ctype = scalar_ctype(st.type_name)
             for d in st.declarators:
-                scope.vars[d.name] = self._declare(d, scope)
+                scope.vars[d.name] = self._declare(d, scope, None if d.pointer else ctype)
+                if ctype is not None and not d.dims and not d.pointer:
+                    scope.types[d.name] = ctype
+                else:
+                    scope.types.pop(d.name, None)
         elif t is ast.Block:
             inner = Scope(scope)
             for s in st.body:
@@ -206,16 +175,22 @@ class Interpreter:
         else:  # pragma: no cover - every statement node is handled above
             raise error(f"cannot execute {t.__name__}", st.span)
 
-    def _declare(self, d: ast.Declarator, scope: Scope):
+    def _declare(self, d: ast.Declarator, scope: Scope, ctype=None):
         if d.dims:
             dims = []
             for e in d.dims:
                 dims.append(None if e is None else self._int(self.eval(e, scope), e.span))
             init = None if d.init is None else self.eval(d.init, scope)
-            return self._make_array(dims, init, d.span)
+            arr = self._make_array(dims, init, d.span)
+            if ctype is not None and len(dims) == 1 and not hasattr(arr.items, "shape"):
+                arr.ctype = ctype
+                arr.items = [cast_value(ctype, x) for x in arr.items]
+            return arr
         if d.init is None:
-            return 0
+            return cast_value(ctype, 0) if ctype else 0
         v = deref(self.eval(d.init, scope))
+        if ctype is not None:
+            return cast_value(ctype, v)
         if isinstance(v, ArrayValue) and isinstance(d.init, ast.InitList):
             return v
         return v
@@ -380,6 +355,9 @@ class Interpreter:
                 raise error(f"unknown variable '{target.id}'", target.span)
             vars_ = s.vars
             name = target.id
+            ctype = s.types.get(name)
+            if ctype is not None:
+                return Ref(lambda: vars_[name], lambda v: vars_.__setitem__(name, cast_value(ctype, v)), name)
             return Ref(lambda: vars_[name], lambda v: vars_.__setitem__(name, v), name)
         if isinstance(target, ast.Index):
             base = deref(self.eval(target.base, scope))
@@ -516,7 +494,13 @@ class Interpreter:
                         f"recursion?); raise it with --max-call-depth", e.span)
         local = Scope(self.globals)
         for p, v in zip(fn.params, args):
-            local.vars[p.name] = v if isinstance(deref(v), ArrayValue) or isinstance(v, Ref) and p.type_name.endswith("*") else deref(v)
+            if isinstance(deref(v), ArrayValue) or isinstance(v, Ref) and p.type_name.endswith("*"):
+                local.vars[p.name] = v
+                continue
+            ctype = None if p.is_array else scalar_ctype(p.type_name)
+            local.vars[p.name] = cast_value(ctype, deref(v)) if ctype else deref(v)
+            if ctype:
+                local.types[p.name] = ctype
         try:
             for s in fn.body.body:
                 self.exec(s, local)

@@ -13,14 +13,64 @@ from typing import Any, Callable
 import numpy as np
 
 
+# Integer-valued C type names: a cast to one of them truncates (and masks the unsigned ones).
+_UNSIGNED_MASK = {
+    "DWORD": 0xFFFFFFFF, "UINT": 0xFFFFFFFF, "ULONG": 0xFFFFFFFF, "unsigned": 0xFFFFFFFF,
+    "unsigned int": 0xFFFFFFFF, "unsigned long": 0xFFFFFFFF, "GLuint": 0xFFFFFFFF,
+    "GLenum": 0xFFFFFFFF, "GLbitfield": 0xFFFFFFFF, "D3DCOLOR": 0xFFFFFFFF,
+    "WORD": 0xFFFF, "unsigned short": 0xFFFF, "GLushort": 0xFFFF,
+    "BYTE": 0xFF, "unsigned char": 0xFF, "GLubyte": 0xFF, "UCHAR": 0xFF,
+}
+_SIGNED_INT = {"int", "long", "short", "char", "INT", "LONG", "GLint", "GLsizei", "GLshort",
+               "GLbyte", "BOOL", "GLboolean", "HRESULT", "signed", "signed int", "bool"}
+_FLOAT_TYPES = {"float", "double", "FLOAT", "D3DVALUE", "GLfloat", "GLdouble", "GLclampf",
+                "GLclampd"}
+
+
+def _base_type(type_name: str) -> str:
+    t = type_name.replace("const ", "").replace("static ", "").strip()
+    return t
+
+
+def cast_value(type_name: str, v):
+    """Apply a C value cast ``(type_name)v``; pointer and unknown types leave v alone."""
+    t = _base_type(type_name)
+    if t.endswith("*"):
+        return v
+    if not isinstance(v, (int, float)):
+        return v
+    if t in _FLOAT_TYPES:
+        return float(v)
+    if t in _UNSIGNED_MASK:
+        return int(v) & _UNSIGNED_MASK[t]
+    if t in _SIGNED_INT:
+        iv = int(v)
+        if t in ("short", "GLshort"):
+            iv = ((iv + 0x8000) & 0xFFFF) - 0x8000
+        elif t in ("char", "GLbyte"):
+            iv = ((iv + 0x80) & 0xFF) - 0x80
+        return iv
+    return v
+
+
+def scalar_ctype(type_name: str):
+    """The C numeric type a declaration names (``"float"``, ``"DWORD"``...), or None when
+    the name is a pointer, a record or unknown: then the value decides (contract §2)."""
+    t = _base_type(type_name)
+    if t in _FLOAT_TYPES or t in _UNSIGNED_MASK or t in _SIGNED_INT:
+        return t
+    return None
+
+
 class ArrayValue:
     """A C array: ``items`` is a Python list (of numbers, strings or nested ArrayValues), or
     a numpy array for bulk data made by host calls (``(n,)`` or ``(n, k)``)."""
 
-    __slots__ = ("items",)
+    __slots__ = ("items", "ctype")
 
-    def __init__(self, items):
+    def __init__(self, items, ctype=None):
         self.items = items
+        self.ctype = ctype  # element type of `float a[N]`: assignments convert to it
 
     def __len__(self) -> int:
         return len(self.items)
@@ -34,10 +84,9 @@ class ArrayValue:
         return v
 
     def set(self, i: int, value) -> None:
-        if isinstance(self.items, np.ndarray):
-            self.items[i] = value
-        else:
-            self.items[i] = value
+        if self.ctype is not None:
+            value = cast_value(self.ctype, value)
+        self.items[i] = value
 
     def to_numpy(self, dtype=np.float64) -> np.ndarray:
         """Flatten (nested) contents into a 1-D numpy array."""
