@@ -97,6 +97,8 @@ class CallDumper:
             parts = []
             for a, p in zip(args, params):
                 t = p.type if p is not None else None
+                if p is not None and p.name == "internalformat" and deref(a) in (1, 2, 3, 4):
+                    t = None  # GL 1.0's component-count formats read better as numbers
                 if isinstance(t, Polymorphic):
                     key = deref(args[by_name[t.key]]) if t.key in by_name else None
                     t = t.cases.get(key, t.default) if isinstance(key, int) else None
