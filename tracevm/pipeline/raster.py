@@ -232,12 +232,28 @@ def _spans(tris: Triangles, items: np.ndarray, r0: np.ndarray, r1: np.ndarray):
     return t, j, lo.astype(np.int64), hi.astype(np.int64)
 
 
+_ARANGE = np.arange(0)
+
+
+def _arange(n: int) -> np.ndarray:
+    """``np.arange(n)`` (int64), as a read-only view of a cached, grown-on-demand range."""
+    global _ARANGE
+    if _ARANGE.size < n:
+        _ARANGE = np.arange(max(n, 2 * _ARANGE.size))
+        _ARANGE.flags.writeable = False
+    return _ARANGE[:n]
+
+
 def _enumerate(t, j, lo, hi):
     cnt = np.maximum(hi - lo + 1, 0)
     tot = int(cnt.sum())
-    r = np.repeat(np.arange(t.size), cnt)
-    i = np.repeat(lo - (np.cumsum(cnt) - cnt), cnt) + np.arange(tot)
-    return t[r], i, j[r]
+    off = np.cumsum(cnt)
+    off -= cnt
+    np.subtract(lo, off, out=off)
+    i = np.repeat(off, cnt)
+    i += _arange(tot)
+    # repeating t and j directly equals gathering them at repeat(arange, cnt)
+    return np.repeat(t, cnt), i, np.repeat(j, cnt)
 
 
 def band_chunks(tris: Triangles, items: np.ndarray, y0: int, y1: int):
