@@ -184,11 +184,15 @@ def merge_layer(color: np.ndarray, depth: np.ndarray, pix, rgba: np.ndarray,
     else:
         out = np.minimum(rgba, 1.0)
         np.maximum(out, 0.0, out=out)
-    quantize8(out, out=out)
-    # one 1-D scatter per channel: measured ~3x faster than a 2-D fancy assignment
-    for ch in range(4):
-        if mask[ch]:
-            color[ch][pix] = out[ch]
+    if dense and all(mask):
+        # a contiguous range, every channel written: round straight into the target
+        quantize8(out, out=color[:, pix])
+    else:
+        quantize8(out, out=out)
+        # one 1-D scatter per channel: measured ~3x faster than a 2-D fancy assignment
+        for ch in range(4):
+            if mask[ch]:
+                color[ch][pix] = out[ch]
     if pj is not None:
         p = (pix.start + pj) if dense else int(pix[pj])
         written = color[:, p]

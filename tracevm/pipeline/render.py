@@ -179,14 +179,20 @@ class _Draw:
         pix = (j - y0) * W + i
         np.clip(z, 0.0, 1.0, out=z)     # window z is clamped to the depth range [0, 1]
         rs = call.raster
-        lay = raster.layers(pix, color.shape[1])
-        if lay == [None] and pix.size >= DENSE_MIN:
+        if pix.size >= DENSE_MIN:
             p0 = int(pix.min())
             if int(pix.max()) - p0 + 1 == pix.size:
-                # Dense: the batch is a permutation of a contiguous pixel range. Reorder it
-                # into raster order (one int scatter + gathers) and merge with slices.
-                inv = np.empty(pix.size, np.int64)
-                inv[pix - p0] = np.arange(pix.size)
+                inv = np.full(pix.size, -1, np.int64)
+                inv[pix - p0] = raster._arange(pix.size)
+                if inv.min() < 0:
+                    inv = None            # a pixel repeats: not a permutation
+            else:
+                inv = None
+            if inv is not None:
+                # Dense: the batch is a permutation of a contiguous pixel range (every
+                # slot of the range was written, so its pixels are distinct: one layer).
+                # Reorder it into raster order (one int scatter + gathers) and merge with
+                # slices.
                 rgba = np.take(rgba, inv, axis=1)
                 z = np.take(z, inv)
                 pj = None
@@ -195,6 +201,7 @@ class _Draw:
                     probe.events.extend(stash.pop(pf[0], []))
                 merge_layer(color, depth, slice(p0, p0 + pix.size), rgba, z, rs, probe, pj)
                 return
+        lay = raster.layers(pix, color.shape[1])
         for sel in lay:
             pj = None
             if pf:
