@@ -106,16 +106,46 @@ def _color(rng) -> int:
     return (a << 24) | (r << 16) | (g << 8) | b
 
 
-def texture_pool(seed: int = 7) -> list:
-    """The solid textures: list of (width, height, 0xAARRGGBB), 1x1 and 2x2 alternating.
-    Alpha runs through 0, 1/255, 127, 128, 254, 255 and others (the blend ops read it)."""
+# D3D texel formats whose channels 8-bit bytes hold exactly (LANGUAGE.md; semantics.md §1.2:
+# no alpha channel reads 1). 5- and 6-bit channels (R5G6B5, A1R5G5B5) are left out of the
+# agreement sweep: see test_d3d_crosscheck.test_16bit_texels_upload_precision.
+EXACT_FORMATS = ("A8R8G8B8", "X8R8G8B8", "A4R4G4B4", "L8", "A8", "A8L8")
+
+
+def pack(fmt: str, argb: int) -> int:
+    """The texel of format ``fmt`` nearest 0xAARRGGBB ``argb`` (top bits of each channel;
+    L8/A8L8 take the red byte as luminance)."""
+    a, r, g, b = (argb >> 24) & 255, (argb >> 16) & 255, (argb >> 8) & 255, argb & 255
+    if fmt == "A8R8G8B8":
+        return argb
+    if fmt == "X8R8G8B8":
+        return argb & 0xFFFFFF
+    if fmt == "A4R4G4B4":
+        return (a >> 4) << 12 | (r >> 4) << 8 | (g >> 4) << 4 | b >> 4
+    if fmt == "A1R5G5B5":
+        return (a >> 7) << 15 | (r >> 3) << 10 | (g >> 3) << 5 | b >> 3
+    if fmt == "R5G6B5":
+        return (r >> 3) << 11 | (g >> 2) << 5 | b >> 3
+    if fmt == "L8":
+        return r
+    if fmt == "A8":
+        return a
+    if fmt == "A8L8":
+        return a << 8 | r
+    raise ValueError(fmt)
+
+
+def texture_pool(seed: int = 7, formats: tuple = ("A8R8G8B8",)) -> list:
+    """The solid textures: list of (width, height, 0xAARRGGBB, format), 1x1 and 2x2
+    alternating, the formats cycled. Alpha runs through 0, 1/255, 127, 128, 254, 255 and
+    others (the blend ops read it). For A8R8G8B8 the colour is the texel."""
     rng = random.Random(seed)
     alphas = (0, 255, 128, 127, 1, 254, 64, 192)
     out = []
     for i in range(N_TEXTURES):
         c = _color(rng) & 0x00FFFFFF | (alphas[i % len(alphas)] if i < 16 else rng.choice(_BYTES)) << 24
         side = 1 + i % 2
-        out.append((side, side, c))
+        out.append((side, side, c, formats[(i // 2) % len(formats)]))
     return out
 
 
@@ -298,9 +328,9 @@ def trace_text(sweep: list, pool: Optional[list] = None) -> str:
     w, h = grid_size(len(sweep))
     out = [f"// D3D texture-stage sweep: {len(sweep)} setups, {CELL}x{CELL} cells",
            f"tvRenderTarget({w}, {h});", ""]
-    for i, (tw, th, c) in enumerate(pool):
-        texels = ", ".join([f"0x{c:08X}"] * (tw * th))
-        out.append(f'LPDIRECT3DTEXTURE2 tex{i} = tvCreateTexture({tw}, {th}, "A8R8G8B8", {{{texels}}});')
+    for i, (tw, th, c, fmt) in enumerate(pool):
+        texels = ", ".join([f"0x{pack(fmt, c):X}"] * (tw * th))
+        out.append(f'LPDIRECT3DTEXTURE2 tex{i} = tvCreateTexture({tw}, {th}, "{fmt}", {{{texels}}});')
     out += ["", _PROLOGUE % {"cell": CELL},
             "pd3dDevice->Clear(0, NULL, D3DCLEAR_TARGET, 0x00000000, 1.0, 0);",
             "pd3dDevice->SetRenderState(D3DRENDERSTATE_CULLMODE, D3DCULL_NONE);",
@@ -330,6 +360,8 @@ def reference(st: Setup, pool: Optional[list] = None, rounded: bool = True) -> t
     import math
     from refmodel import d3dcolor, ref_d3d
     pool = pool or texture_pool()
+    if any(p[3] != "A8R8G8B8" for p in pool):
+        raise ValueError("the reference takes A8R8G8B8 pools only")
     n = enabled_stages(st)
     states = [s.states() for s in st.stages[:n]]
     if n < 8:

@@ -6,6 +6,10 @@ The sweep (tests/d3d_sweep.py, > 300 setups) renders as one D3D trace of 4x4 cel
 constant-colour XYZRHW quad with solid textures and point filtering, so only the stage
 cascade decides a cell's colour.
 
+A second run gives the pool's textures other D3D formats (X8R8G8B8, A4R4G4B4, L8, A8, A8L8).
+One disagreement is pinned as a strict xfail: 5- and 6-bit texel channels, which the gl
+backend uploads as bytes.
+
 Why the reference model too: gl_lower starts from the program lower_d3d made, so an error
 in lower_d3d reaches both backends alike and numpy-vs-gl cannot see it; refmodel.py
 restates semantics.md §1.3/§3 with no shared code.
@@ -151,6 +155,63 @@ def test_numpy_vs_reference_model(images, sweep):
     assert not bad, f"{len(bad)} of {len(sweep)} setups differ from the reference model: {bad[:6]}"
 
 
+def test_numpy_vs_gl_texel_formats(gl, sweep):
+    """The same setups with the pool's textures in X8R8G8B8 (alpha reads 1), A4R4G4B4, L8,
+    A8 and A8L8 besides A8R8G8B8: the formats whose channels bytes hold exactly."""
+    import tracevm.api as tv
+    pool = ds.texture_pool(formats=ds.EXACT_FORMATS)
+    trace = tv.loads(ds.trace_text(sweep, pool), name="d3d_sweep_formats.trace")
+    a = tv.run(trace, backend="numpy").image
+    b = tv.run(trace, backend="gl", gl_driver=DRIVER).image
+    bad = []
+    for i, st in enumerate(sweep):
+        ca, cb = _cell(a, i), _cell(b, i)
+        assert (ca == ca[0]).all() and (cb == cb[0]).all(), (i, st.label)
+        if np.abs(ca[0].astype(int) - cb[0].astype(int)).max() > TOL:
+            fmts = [None if s.texture is None else pool[s.texture][3] for s in st.stages]
+            bad.append((i, st.label, tuple(ca[0]), tuple(cb[0]), fmts, _describe(st)))
+    assert not bad, f"{len(bad)} of {len(sweep)} setups disagree: {bad[:6]}"
+
+
+_DOT3_A1R5G5B5 = """\
+tvRenderTarget(4, 4);
+LPDIRECT3DTEXTURE2 t = tvCreateTexture(1, 1, "A1R5G5B5", {0xF6B4});   // r 29, g 21, b 20 of 31
+D3DTLVERTEX q[] = {
+    { -0.5, -0.5, 0.5, 1, 0xFFFFFFFF, 0, 0, 0 },
+    { 3.5, -0.5, 0.5, 1, 0xFFFFFFFF, 0, 1, 0 },
+    { -0.5, 3.5, 0.5, 1, 0xFFFFFFFF, 0, 0, 1 },
+    { 3.5, 3.5, 0.5, 1, 0xFFFFFFFF, 0, 1, 1 },
+};
+pd3dDevice->BeginScene();
+pd3dDevice->SetTexture(0, t);
+pd3dDevice->SetTextureStageState(0, D3DTSS_COLOROP, D3DTOP_DOTPRODUCT3);
+pd3dDevice->SetTextureStageState(0, D3DTSS_COLORARG1, D3DTA_TEXTURE);
+pd3dDevice->SetTextureStageState(0, D3DTSS_COLORARG2, D3DTA_TEXTURE);
+pd3dDevice->DrawPrimitive(D3DPT_TRIANGLESTRIP, D3DFVF_XYZRHW | D3DFVF_DIFFUSE | D3DFVF_SPECULAR | D3DFVF_TEX1, q, 4, 0);
+pd3dDevice->EndScene();
+"""
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "known disagreement outside the combiner: 16-bit D3D texels with 5- or 6-bit channels "
+    "(A1R5G5B5, R5G6B5). The numpy decoder reads k/31 (k/63) exactly (texture.py decode_d3d); "
+    "the gl backend uploads every D3D texture as 8-bit GL_RGB8/GL_RGBA8 bytes "
+    "(gl_backend._upload, _to_bytes: round(k*255/31)), up to 0.5/255 off per channel, and "
+    "DOTPRODUCT3's 4*sum((a-0.5)(b-0.5)) amplifies that to 3/255 here"))
+def test_16bit_texels_upload_precision(gl):
+    """DOTPRODUCT3(TEXTURE, TEXTURE) of one A1R5G5B5 texel: exactly 4*sum((k/31 - 0.5)^2)
+    = 0.9676 -> 247 on numpy; the byte-rounded texel gives 250 on Mesa."""
+    import tracevm.api as tv
+    trace = tv.loads(_DOT3_A1R5G5B5, name="dot3_a1r5g5b5.trace")
+    ra = tv.run(trace, backend="numpy")
+    rb = tv.run(trace, backend="gl", gl_driver=DRIVER)
+    assert not ra.warnings and not rb.warnings
+    a, b = ra.image, rb.image
+    exact = min(1.0, 4 * sum((k / 31 - 0.5) ** 2 for k in (29, 21, 20)))
+    assert tuple(a[1, 1]) == (math.floor(exact * 255 + 0.5),) * 4
+    assert np.abs(a.astype(int) - b.astype(int)).max() <= TOL, (tuple(a[1, 1]), tuple(b[1, 1]))
+
+
 # ------------------------------------------------------------ setups the driver cannot express
 
 _BUMP = """\
@@ -171,6 +232,7 @@ pd3dDevice->SetTexture(1, dudv);
 pd3dDevice->SetTextureStageState(1, D3DTSS_COLOROP, %(op)s);
 pd3dDevice->SetTextureStageState(1, D3DTSS_BUMPENVMAT00, 0.5);
 pd3dDevice->SetTextureStageState(1, D3DTSS_BUMPENVMAT11, 0.5);
+pd3dDevice->SetTextureStageState(1, D3DTSS_BUMPENVLOFFSET, 1.0);
 pd3dDevice->SetTextureStageState(1, D3DTSS_TEXCOORDINDEX, 0);
 pd3dDevice->SetTexture(2, env);
 pd3dDevice->SetTextureStageState(2, D3DTSS_COLOROP, D3DTOP_ADD);
@@ -192,7 +254,8 @@ def test_bumpenvmap_stops_with_stage_and_extension(gl, op):
                     "with 'not implemented')")
     trace = tv.loads(_BUMP % {"op": op}, name="bump.trace")
     ref = tv.run(trace, backend="numpy")   # the reference runs it
-    assert ref.image.shape == (8, 8, 4)
+    assert ref.image.shape == (8, 8, 4) and not ref.warnings
+    assert len({tuple(p) for p in ref.image.reshape(-1, 4)}) > 1   # the bump offsets show
     with pytest.raises(TraceError) as exc:
         tv.run(trace, backend="gl", gl_driver=DRIVER)
     msg = str(exc.value)
