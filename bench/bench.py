@@ -1,20 +1,34 @@
 """tracevm benchmark: ms/frame and peak memory of the numpy pipeline.
 
-    python bench/bench.py [--frames N] [--only NAME]
+    python bench/bench.py [--quick] [--frames N] [--only TEXT] [--no-traces]
+                          [--traces DIR] [--size WxH] [--in-process] [--json FILE]
 
-Each scene is a (name, factory) pair; ``factory()`` does the start-up work (building
-vertices, textures, the framebuffer) and returns a callable that renders one frame.
-Start-up is excluded from the timing; the median of N frames is reported. Peak memory is
-measured with tracemalloc (numpy registers its buffers with it) over one extra frame,
-together with the process's peak RSS. ``run_scenes`` takes any list of scenes, so trace
-files (rendered through ``tracevm.api``) can be added next to the built-in scenes.
+Two kinds of scene, one table:
+
+* built-in scenes (DrawCalls built here). ``factory()`` does the start-up work (vertices,
+  textures, framebuffer) and returns a callable that renders one frame; start-up is not
+  timed. ms/frame is the median over N frames after one warm-up frame.
+* every ``*.trace`` in ``traces/``, rendered through ``tracevm.api`` at 512x512. The trace
+  is parsed once; each repeat is a full ``api.run`` with a backend that times its own
+  ``clear`` and ``draw`` calls, so interpretation, host calls (texture and mesh
+  generation), the device state machines and the final RGBA8 read-back are excluded.
+  ms/frame = (clear + draw time of one run) / presented frames; the median over N runs
+  (after one warm-up run) is reported, with the draws per frame beside it.
+
+Memory: ``traced`` is the tracemalloc peak (numpy registers its buffers) over start-up and
+one frame (a built-in scene) or one whole run (a trace); ``RSS`` is the process's
+``ru_maxrss``. Each scene runs in a fresh interpreter (a child process) so that RSS is that
+scene's own peak; ``--in-process`` runs all in this process (RSS is then cumulative).
 """
 from __future__ import annotations
 
 import argparse
+import glob
+import json
 import os
 import resource
 import statistics
+import subprocess
 import sys
 import time
 import tracemalloc
@@ -167,20 +181,39 @@ def scene_mesh(width=512, height=512, nx=250, ny=200):
     return factory
 
 
-def builtin_scenes():
-    return [
-        ("emboss 2-stage bilinear 512", scene_emboss()),
-        ("emboss 2-stage bilinear 512 persp", scene_emboss(perspective=True)),
-        ("mesh 100k tris lit+tex 512", scene_mesh()),
-        ("emboss 2-stage bilinear 1024", scene_emboss(1024, 1024)),
+def builtin_scenes(quick: bool = False):
+    """[(name, factory, target)]; target = (ms per frame or None, traced MiB or None)."""
+    scenes = [
+        ("emboss 2-stage bilinear 512", scene_emboss(), (25.0, None)),
+        ("emboss 2-stage bilinear 512 persp", scene_emboss(perspective=True), (25.0, None)),
+        ("mesh 100k tris lit+tex 512", scene_mesh(), (1000.0, 500.0)),
     ]
+    if not quick:
+        scenes += [
+            ("mesh 100k tris lit+tex 1024", scene_mesh(1024, 1024), (1000.0, 500.0)),
+            ("emboss 2-stage bilinear 1024", scene_emboss(1024, 1024), (None, None)),
+        ]
+    return scenes
+
+
+TRACE_TARGET = (25.0, None)       # every seed technique: <= 25 ms per frame at 512x512
+
+
+def trace_scenes(directory: str):
+    """[(name, path, target)] for every ``*.trace`` in ``directory``."""
+    return [("trace " + os.path.basename(p), p, TRACE_TARGET)
+            for p in sorted(glob.glob(os.path.join(directory, "*.trace")))]
 
 
 # ---------------------------------------------------------------------------------------
 # running
 # ---------------------------------------------------------------------------------------
+def _rss_mib() -> float:
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+
+
 def measure(factory, frames: int = 7):
-    """(median ms, min ms, peak traced MiB) of one scene. The memory figure covers
+    """A built-in scene: dict(ms median, ms min, traced MiB). The memory figure covers
     start-up (framebuffer, textures, vertex data) and one frame."""
     tracemalloc.start()
     frame = factory()
@@ -193,33 +226,168 @@ def measure(factory, frames: int = 7):
         t0 = time.perf_counter()
         frame()
         times.append((time.perf_counter() - t0) * 1000.0)
-    return statistics.median(times), min(times), peak / 2**20
+    return {"ms": statistics.median(times), "min_ms": min(times), "traced_mib": peak / 2**20,
+            "frames": 1, "draws_per_frame": 1.0}
 
 
-def run_scenes(scenes, frames: int = 7, out=sys.stdout):
-    """Print the table for ``scenes`` = [(name, factory)]; returns the rows."""
+def _timing_backend():
+    """A NumpyBackend whose clear/draw calls add their wall time to ``.busy`` (seconds)."""
+    from tracevm.backends.numpy_backend import NumpyBackend
+
+    class TimedBackend(NumpyBackend):
+        def __init__(self):
+            super().__init__()
+            self.busy = 0.0
+            self.draws = 0
+
+        def clear(self, color, depth, rect=None):
+            t0 = time.perf_counter()
+            super().clear(color, depth, rect)
+            self.busy += time.perf_counter() - t0
+
+        def draw(self, call):
+            t0 = time.perf_counter()
+            super().draw(call)
+            self.busy += time.perf_counter() - t0
+            self.draws += 1
+
+    return TimedBackend()
+
+
+def measure_trace(path: str, frames: int = 7, size=(512, 512)):
+    """A trace: dict(ms median per presented frame, ms min, traced MiB, frames, draws per
+    frame, run ms). Parsing is done once, outside the timing."""
+    import tracevm.api as tv
+    trace = tv.load(path)
+
+    def once():
+        be = _timing_backend()
+        t0 = time.perf_counter()
+        res = tv.run(trace, size=size, backend=be)
+        total = time.perf_counter() - t0
+        nf = max(len(res.frames), 1)
+        return be.busy * 1000.0 / nf, nf, be.draws, total * 1000.0
+
+    tracemalloc.start()
+    once()
+    _, peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    once()                                     # warm-up outside tracemalloc
+    per, runs = [], []
+    for _ in range(frames):
+        ms, nf, nd, total = once()
+        per.append(ms)
+        runs.append(total)
+    return {"ms": statistics.median(per), "min_ms": min(per), "traced_mib": peak / 2**20,
+            "frames": nf, "draws_per_frame": nd / nf, "run_ms": statistics.median(runs)}
+
+
+def _run_one(kind, name, arg, frames, size):
+    if kind == "builtin":
+        r = measure(arg, frames)
+    else:
+        r = measure_trace(arg, frames, size)
+    r["rss_mib"] = _rss_mib()
+    return r
+
+
+def _met(r, target):
+    ms_t, mem_t = target
+    if ms_t is None and mem_t is None:
+        return "-"
+    ok = (ms_t is None or r["ms"] <= ms_t) and (mem_t is None or (r["traced_mib"] <= mem_t
+                                                                  and r["rss_mib"] <= mem_t))
+    return "yes" if ok else "NO"
+
+
+def _target_text(target):
+    ms_t, mem_t = target
+    parts = []
+    if ms_t is not None:
+        parts.append(f"<={ms_t:g} ms")
+    if mem_t is not None:
+        parts.append(f"<={mem_t:g} MB")
+    return ", ".join(parts) or "-"
+
+
+HEADER = (f"{'scene':<42} {'ms/frame':>9} {'min':>7} {'draws/fr':>8} {'traced MiB':>10} "
+          f"{'RSS MiB':>8}  {'target':<20} {'met?':<4}")
+
+
+def format_row(name, r, target):
+    return (f"{name:<42} {r['ms']:>9.1f} {r['min_ms']:>7.1f} {r['draws_per_frame']:>8.1f} "
+            f"{r['traced_mib']:>10.1f} {r['rss_mib']:>8.0f}  {_target_text(target):<20} "
+            f"{_met(r, target):<4}")
+
+
+def run_scenes(scenes, frames: int = 7, out=sys.stdout, isolate: bool = True, quick=False,
+               size=(512, 512), traces_dir=None):
+    """Print the table for ``scenes`` = [(kind, name, arg, target)]; returns the rows
+    [(name, result dict, target)]. With ``isolate`` every scene runs in a child process."""
     rows = []
-    out.write(f"{'scene':<40} {'median ms':>10} {'min ms':>8} {'peak MiB':>9}\n")
-    out.write("-" * 70 + "\n")
-    for name, factory in scenes:
-        med, mn, peak = measure(factory, frames)
-        rows.append((name, med, mn, peak))
-        out.write(f"{name:<40} {med:>10.1f} {mn:>8.1f} {peak:>9.1f}\n")
+    out.write(HEADER + "\n" + "-" * len(HEADER) + "\n")
+    out.flush()
+    for kind, name, arg, target in scenes:
+        if isolate:
+            cmd = [sys.executable, os.path.abspath(__file__), "--child", name, "--frames",
+                   str(frames), "--size", f"{size[0]}x{size[1]}"]
+            if quick:
+                cmd.append("--quick")
+            if traces_dir:
+                cmd += ["--traces", traces_dir]
+            p = subprocess.run(cmd, capture_output=True, text=True)
+            if p.returncode != 0:
+                out.write(f"{name:<42} FAILED: {p.stderr.strip().splitlines()[-1:]}\n")
+                continue
+            r = json.loads(p.stdout.strip().splitlines()[-1])
+        else:
+            r = _run_one(kind, name, arg, frames, size)
+        rows.append((name, r, target))
+        out.write(format_row(name, r, target) + "\n")
         out.flush()
-    rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
-    out.write(f"process peak RSS: {rss:.0f} MiB\n")
     return rows
+
+
+def all_scenes(quick: bool, traces_dir, with_traces: bool = True):
+    scenes = [("builtin", n, f, t) for n, f, t in builtin_scenes(quick)]
+    if with_traces and traces_dir:
+        scenes += [("trace", n, p, t) for n, p, t in trace_scenes(traces_dir)]
+    return scenes
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--frames", type=int, default=7)
+    ap.add_argument("--frames", type=int, default=None,
+                    help="repeats per scene (median reported; default 7, 3 with --quick)")
+    ap.add_argument("--quick", action="store_true",
+                    help="3 repeats, no 1024x1024 scenes")
     ap.add_argument("--only", default=None, help="run scenes whose name contains this")
+    ap.add_argument("--traces", default=os.path.join(ROOT, "traces"),
+                    help="directory of *.trace files to add (default: traces/)")
+    ap.add_argument("--no-traces", action="store_true", help="built-in scenes only")
+    ap.add_argument("--size", default="512x512", help="trace render size WxH (default 512x512)")
+    ap.add_argument("--in-process", action="store_true",
+                    help="run every scene in this process (RSS column is then cumulative)")
+    ap.add_argument("--json", default=None, help="also write the rows to this JSON file")
+    ap.add_argument("--child", default=None, help=argparse.SUPPRESS)
     a = ap.parse_args(argv)
-    scenes = builtin_scenes()
+    frames = a.frames if a.frames is not None else (3 if a.quick else 7)
+    size = tuple(int(v) for v in a.size.lower().split("x"))
+    scenes = all_scenes(a.quick, a.traces, not a.no_traces)
+    if a.child is not None:
+        kind, name, arg, _ = next(s for s in scenes if s[1] == a.child)
+        print(json.dumps(_run_one(kind, name, arg, frames, size)))
+        return
     if a.only:
-        scenes = [s for s in scenes if a.only in s[0]]
-    run_scenes(scenes, a.frames)
+        scenes = [s for s in scenes if a.only in s[1]]
+    rows = run_scenes(scenes, frames, isolate=not a.in_process, quick=a.quick, size=size,
+                      traces_dir=a.traces)
+    missed = [n for n, r, t in rows if _met(r, t) == "NO"]
+    print(f"{len(rows)} scenes, {len(rows) - len(missed)} within target or without one; "
+          f"missed: {', '.join(missed) if missed else 'none'}")
+    if a.json:
+        with open(a.json, "w") as f:
+            json.dump([{"scene": n, "target": t, **r} for n, r, t in rows], f, indent=1)
 
 
 if __name__ == "__main__":
