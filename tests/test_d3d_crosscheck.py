@@ -192,12 +192,9 @@ pd3dDevice->EndScene();
 """
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "known disagreement outside the combiner: 16-bit D3D texels with 5- or 6-bit channels "
-    "(A1R5G5B5, R5G6B5). The numpy decoder reads k/31 (k/63) exactly (texture.py decode_d3d); "
-    "the gl backend uploads every D3D texture as 8-bit GL_RGB8/GL_RGBA8 bytes "
-    "(gl_backend._upload, _to_bytes: round(k*255/31)), up to 0.5/255 off per channel, and "
-    "DOTPRODUCT3's 4*sum((a-0.5)(b-0.5)) amplifies that to 3/255 here"))
+# 16-bit D3D texels with 5- or 6-bit channels (A1R5G5B5, R5G6B5) are k/31 (k/63), which an
+# 8-bit GL texture would round by up to 0.5/255 (DOTPRODUCT3 amplifies it to 3/255); the gl
+# backend uploads such textures at 16 bits.
 def test_16bit_texels_upload_precision(gl):
     """DOTPRODUCT3(TEXTURE, TEXTURE) of one A1R5G5B5 texel: exactly 4*sum((k/31 - 0.5)^2)
     = 0.9676 -> 247 on numpy; the byte-rounded texel gives 250 on Mesa."""

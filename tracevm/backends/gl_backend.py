@@ -114,6 +114,11 @@ def _to_bytes(plane: np.ndarray) -> np.ndarray:
     return np.rint(np.clip(plane, 0.0, 1.0) * 255.0).astype(np.uint8)
 
 
+def _to_shorts(plane: np.ndarray) -> np.ndarray:
+    """Float texel values in [0, 1] -> uint16 by round-to-nearest."""
+    return np.rint(np.clip(plane, 0.0, 1.0) * 65535.0).astype(np.uint16)
+
+
 class _TexEntry:
     __slots__ = ("texture", "levels", "name", "target", "base", "max")
 
@@ -712,17 +717,24 @@ class GLBackend(Backend):
             self._fail(f"{origin}: {tex.base_format} textures ({tex.format or tex.name}) need "
                        "GL_ATI_envmap_bumpmap, which this OpenGL driver lacks", call)
         internal, fmt, chans = _TEXFMT[tex.base_format]
+        # Texels that are not k/255 (D3D's 5- and 6-bit channels, k/31 and k/63) would be
+        # rounded by an 8-bit texture: upload those at 16 bits, within 1e-5 of the exact value.
+        wide = any(not np.allclose(lv * 255.0, np.rint(lv * 255.0), atol=1e-3) for lv in tex.levels)
+        if wide:
+            internal = internal.replace("8", "16")
+        gl_type = GL.GL_UNSIGNED_SHORT if wide else GL.GL_UNSIGNED_BYTE
         name = int(GL.glGenTextures(1))
         GL.glBindTexture(gl_target, name)
         for lvl, level in enumerate(tex.levels):
-            data = np.ascontiguousarray(_to_bytes(np.moveaxis(level[list(chans)], 0, -1)))
+            plane = np.moveaxis(level[list(chans)], 0, -1)
+            data = np.ascontiguousarray(_to_shorts(plane) if wide else _to_bytes(plane))
             _, d, h, w = level.shape
             if gl_target == GL.GL_TEXTURE_3D:
                 GL.glTexImage3D(gl_target, lvl, self._e(internal), w, h, d, 0, self._e(fmt),
-                                GL.GL_UNSIGNED_BYTE, data)
+                                gl_type, data)
             else:
                 GL.glTexImage2D(gl_target, lvl, self._e(internal), w, h, 0, self._e(fmt),
-                                GL.GL_UNSIGNED_BYTE, data[0])
+                                gl_type, data[0])
         entry = _TexEntry(tex, name, gl_target)
         if len(self._textures) >= 512:   # bound the cache: drop the oldest upload
             old_key = next(iter(self._textures))
