@@ -259,6 +259,25 @@ class Host:
         h, w = img.rgba.shape[:2]
         return self._texture(f, _encode_d3d(f, img.rgba.reshape(-1, 4)), w, h)
 
+    def tvSetTextureLevel(self, texture, level, texels):
+        tex = self._obj(texture, Texture, "the texture")
+        k = self._int(level, "level")
+        if not 1 <= k <= len(tex.levels):
+            raise self.fail(f"tvSetTextureLevel: level {k} must be 1..{len(tex.levels)} "
+                            f"(levels are set in order; this texture has {len(tex.levels)})")
+        w, h = max(tex.width >> k, 1), max(tex.height >> k, 1)
+        if (tex.width >> k) == 0 and (tex.height >> k) == 0:
+            raise self.fail(f"a {tex.width}x{tex.height} texture has no mip level {k}")
+        t = deref(texels)
+        if not isinstance(t, ArrayValue):
+            raise self.fail("the texels must be a brace list or an array")
+        vals = t.to_numpy(np.float64)
+        if len(vals) != w * h:
+            raise self.fail(f"mip level {k} of a {tex.width}x{tex.height} texture is {w}x{h}: "
+                            f"it needs {w * h} texels, {len(vals)} given")
+        lvl = decode_d3d(tex.format, vals.astype(np.int64), w, h)
+        tex.levels = tex.levels[:k] + [lvl]
+
     def tvGenerateMipmaps(self, texture):
         tex = self._obj(texture, Texture, "the texture")
         tex.levels = generate_mipmaps(tex.levels[0])

@@ -35,6 +35,9 @@ _LIST = [
        doc="A D3D A8R8G8B8 texture from a PNG; its top row is v = 0."),
     _h("tvTextureFromImage", _p("image", _I), _p("format", Any_()), ret=_T,
        doc="A D3D texture of the given format from an image (signed formats take R, G in [-1, 1])."),
+    _h("tvSetTextureLevel", _p("texture", _T), _p("level", Int()), _p("texels", Array(Int())),
+       doc="Give a D3D texture mip level `level` (1 = half size, ...) from packed texels in its "
+           "format; levels must be set in order."),
     _h("tvGenerateMipmaps", _p("texture", _T),
        doc="Give a D3D texture a box-filtered mip chain down to 1x1."),
     _h("tvImage", _p("path", Str()), ret=_I, doc="An image from a PNG file."),
