@@ -36,7 +36,7 @@ import numpy as np
 SUB = 256.0            # sub-pixel steps per pixel
 BAND_PIXELS = 16384    # target pixels per band
 CHUNK = 65536          # candidate pixels per batch inside a band
-SLICE_RUN = 48         # mean fragments per triangle above which plane evaluation uses slices
+SLICE_RUN = 256          # mean fragments per triangle above which plane evaluation uses slices (the per-run Python loop costs about as much as expanding the coefficients of ~256 fragments)
 
 
 @dataclass
@@ -315,17 +315,24 @@ def interpolate(tris: Triangles, t: np.ndarray, i: np.ndarray, j: np.ndarray,
                 G[0, :, s:e] = P[1][gc][:, None]
                 G[1, :, s:e] = P[2][gc][:, None]
         return V, G
-    # many small triangles: gather each plane coefficient per fragment
-    pl = tris.planes
-    tmp = np.empty(n, np.float32)
-    for k in range(K):
-        np.multiply(np.take(pl[1, k], t), di, out=V[k])
-        np.multiply(np.take(pl[2, k], t), dj, out=tmp)
-        np.add(V[k], tmp, out=V[k])
-        np.add(V[k], np.take(pl[0, k], t), out=V[k])
+    # many small triangles: expand every plane coefficient to its fragments. Fragments
+    # come in runs of one triangle, so one np.repeat of the (3, K, runs) coefficients
+    # does what 3*K per-fragment gathers would, with the same values.
+    starts = np.empty(nruns, np.int64)
+    starts[0] = 0
+    starts[1:] = brk
+    lens = np.empty(nruns, np.int64)
+    lens[:-1] = brk
+    lens[-1] = n
+    lens -= starts
+    C = np.repeat(tris.planes[:, :, t[starts]], lens, axis=2)      # (3, K, n)
+    np.multiply(C[1], di, out=V)
+    tmp = np.multiply(C[2], dj)
+    V += tmp
+    V += C[0]
     for g, k in enumerate(gc):
-        G[0, g] = np.take(pl[1, k], t)
-        G[1, g] = np.take(pl[2, k], t)
+        G[0, g] = C[1, k]
+        G[1, g] = C[2, k]
     return V, G
 
 
