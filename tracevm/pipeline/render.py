@@ -176,7 +176,12 @@ class _Draw:
             probe.events = saved
         color = fb.color[:, y0:y1, :].reshape(4, -1)
         depth = fb.depth[y0:y1, :].reshape(-1)
-        pix = (j - y0) * W + i
+        # native-int flat indices: every gather/scatter below indexes with them, and numpy
+        # converts int32 index arrays on each use (measured 2x slower scatters)
+        pix = j.astype(np.intp)
+        pix -= y0
+        pix *= W
+        pix += i
         np.clip(z, 0.0, 1.0, out=z)     # window z is clamped to the depth range [0, 1]
         rs = call.raster
         if pix.size >= DENSE_MIN:
