@@ -282,7 +282,12 @@ def evaluate(program: CombinerProgram, units: list, frags, *, api: str,
 
         rgb_args = [_rgb_operand(op, src(op)) for op in st.rgb.args]
         rgb = _apply(st.rgb.op, rgb_args, None)
-        if st.alpha.op is Op.DOT3:
+        if st.alpha.op is Op.DOT3 and st.rgb.op is Op.DOT3 and st.alpha.args == st.rgb.args:
+            # DOT3_RGBA / D3DTOP_DOTPRODUCT3 with the same operands in both groups: the
+            # alpha dot product is the RGB one (same operands, same arithmetic).
+            alpha_args = rgb_args
+            alpha = rgb[0]
+        elif st.alpha.op is Op.DOT3:
             # DOT3 in the alpha group takes the dot product of the operands' RGB
             # (program.py; DOT3_RGBA and D3DTOP_DOTPRODUCT3, Wine utils.c).
             alpha_args = [_rgb_operand(op, src(op)) for op in st.alpha.args]
