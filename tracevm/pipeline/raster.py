@@ -36,7 +36,9 @@ import numpy as np
 SUB = 256.0            # sub-pixel steps per pixel
 BAND_PIXELS = 16384    # target pixels per band
 CHUNK = 65536          # candidate pixels per batch inside a band
-SLICE_RUN = 2048         # mean fragments per triangle above which plane evaluation uses slices (measured: the per-run Python loop only wins over the np.repeat expansion for runs of thousands of fragments)
+# Mean fragments per triangle above which plane evaluation uses slices; measured: the
+# per-run Python loop only beats the np.repeat expansion for runs of thousands of fragments.
+SLICE_RUN = 2048
 
 
 @dataclass
