@@ -111,14 +111,8 @@ class Device:
 
     def int_(self, v, what: str = "argument") -> int:
         v = deref(v)
-        if isinstance(v, bool):
-            return int(v)
-        if isinstance(v, int):
-            return v
-        if isinstance(v, float) and v.is_integer():
-            return int(v)
-        if isinstance(v, float):
-            return int(v)
+        if isinstance(v, (int, float)):
+            return int(v)  # a float truncates, as passing it to an integer parameter in C does
         if v is None:
             return 0
         raise self.fail(f"{what} must be an integer, got {type_label(v)}")
