@@ -189,10 +189,12 @@ def _bilinear_2d(plane, h, w, s, t, fns, border):
     """Bilinear filter of one 2D float32 level, the fast form of :func:`_filter_level`.
 
     The four footprint indices go into one (4, m) index block and all 4 channels of all
-    4 texels come from a single ``np.take``; the weights and the weighted sum are the
-    same float32 operations in the same order as the general path (corner (j0, i0),
-    (j0, i1), (j1, i0), (j1, i1); weight ``wi * wj``; ``acc + term``), so the result is
-    bit-identical. Returns (4, m) float32."""
+    4 texels come from a single ``np.take``. The weighting is two horizontal lerps and a
+    vertical one, ``p + (q - p) * f`` in float32, done in place in the gathered block (no
+    temporaries): 9 passes over (4, m) instead of the 4 weights and 7 passes of the
+    ``sum(w_ij * t_ij)`` form. It equals that form up to float32 rounding (a few ulp);
+    both are the GL 1.5 §3.8.8 eq. 3.23 weighting. Returns (4, m) float32 (a view of the
+    gathered block)."""
     i0, i1, a, oi0, oi1 = fns[0][1](s, w)
     j0, j1, b, oj0, oj1 = fns[1][1](t, h)
     m = s.size
@@ -207,17 +209,60 @@ def _bilinear_2d(plane, h, w, s, t, fns, border):
     if oi0 is not None or oj0 is not None:
         for c, outs in enumerate(((oi0, oj0), (oi1, oj0), (oi0, oj1), (oi1, oj1))):
             _apply_border(tex[:, c], outs, border)
-    a0 = np.subtract(_F32(1), a)          # weight of i0
-    b0 = np.subtract(_F32(1), b)          # weight of j0
-    wt = np.multiply(a0, b0)
-    acc = np.multiply(tex[:, 0], wt)
-    # the gathered block is ours: weight the other corners in place (no term temporary)
-    for c, (wa, wb) in enumerate(((a, b0), (a0, b), (a, b)), 1):
-        np.multiply(wa, wb, out=wt)
-        term = tex[:, c]
-        term *= wt
-        acc += term
-    return acc
+    t00, t01, t10, t11 = tex[:, 0], tex[:, 1], tex[:, 2], tex[:, 3]
+    # row j0: t00 + (t01 - t00) * a, into t01
+    t01 -= t00
+    t01 *= a
+    t01 += t00
+    # row j1: t10 + (t11 - t10) * a, into t11
+    t11 -= t10
+    t11 *= a
+    t11 += t10
+    # between the rows: top + (bottom - top) * b, into t11
+    t11 -= t01
+    t11 *= b
+    t11 += t01
+    return t11
+
+
+def _trilinear_3d(plane, d, h, w, s, t, r, fns, border):
+    """Trilinear filter of one 3D float32 level (GL 1.2 TEXTURE_3D, GL 1.5 §3.8.8
+    eq. 3.24): the 8 footprint texels in one ``np.take`` and three rounds of in-place
+    lerps (i, then j, then k), like :func:`_bilinear_2d`. Returns (4, m) float32."""
+    i0, i1, a, oi0, oi1 = fns[0][1](s, w)
+    j0, j1, b, oj0, oj1 = fns[1][1](t, h)
+    k0, k1, c, ok0, ok1 = fns[2][1](r, d)
+    m = s.size
+    idx = np.empty((8, m), np.intp)
+    corners = []
+    for n, (k, ok) in enumerate(((k0, ok0), (k1, ok1))):
+        for q, (j, oj) in enumerate(((j0, oj0), (j1, oj1))):
+            row = idx[4 * n + 2 * q]
+            np.multiply(k, h, out=row)
+            row += j
+            row *= w
+            np.add(row, i1, out=idx[4 * n + 2 * q + 1])
+            row += i0
+            corners += [(oi0, oj, ok), (oi1, oj, ok)]
+    tex = np.take(plane, idx.reshape(-1), axis=1).reshape(4, 8, m)   # channel, corner, m
+    if any(o is not None for o in (oi0, oj0, ok0)):
+        for n, outs in enumerate(corners):
+            _apply_border(tex[:, n], outs, border)
+    for n in range(0, 8, 2):                  # along i: into the odd corners
+        lo, hi = tex[:, n], tex[:, n + 1]
+        hi -= lo
+        hi *= a
+        hi += lo
+    for n in (1, 5):                          # along j: into corners 3 and 7
+        lo, hi = tex[:, n], tex[:, n + 2]
+        hi -= lo
+        hi *= b
+        hi += lo
+    lo, hi = tex[:, 3], tex[:, 7]             # along k
+    hi -= lo
+    hi *= c
+    hi += lo
+    return hi
 
 
 def _filter_level(level, s, t, r, linear, fns, border, is3d, collect=None):
@@ -225,6 +270,8 @@ def _filter_level(level, s, t, r, linear, fns, border, is3d, collect=None):
     nearest or (bi/tri)linear filter. Returns (4, m) float32."""
     _, d, h, w = level.shape
     plane = level.reshape(4, -1)
+    if collect is None and is3d and linear and plane.dtype == _F32:
+        return _trilinear_3d(plane, d, h, w, s, t, r, fns, border)
     if collect is None and not is3d and plane.dtype == _F32:
         if linear:
             return _bilinear_2d(plane, h, w, s, t, fns, border)
