@@ -192,7 +192,13 @@ def _apply(op: Op, a, n_rgb: Optional[int]):
         if x.shape[0] != 3:
             x = np.broadcast_to(x, (3,) + x.shape[1:])
             y = np.broadcast_to(y, (3,) + y.shape[1:])
-        d = _F32(4.0) * np.sum((x - _HALF) * (y - _HALF), axis=0, dtype=_F32)
+        # 4 * ((xr - .5)(yr - .5) + (xg - .5)(yg - .5) + (xb - .5)(yb - .5)), in place on
+        # two temporaries; rows summed in order r, g, b (what np.sum over axis 0 does)
+        xm = np.subtract(x, _HALF, dtype=_F32)
+        xm *= np.subtract(y, _HALF, dtype=_F32)
+        d = np.add(xm[0], xm[1])
+        d += xm[2]
+        d *= _F32(4.0)
         return d if n_rgb == "alpha" else d[None, :]
     if op is Op.MODULATE_ADD:
         return a[0] * a[2] + a[1]

@@ -158,11 +158,13 @@ def merge_layer(color: np.ndarray, depth: np.ndarray, pix, rgba: np.ndarray,
             pix = np.flatnonzero(keep) + pix.start
             dense = False
             rgba = rgba[:, keep]
-            z = z[keep]
+            if rs.depth_test:          # z is read only by the depth test and write
+                z = z[keep]
         else:
             pix = pix[keep]
             rgba = rgba[:, keep]
-            z = z[keep]
+            if rs.depth_test:          # z is read only by the depth test and write
+                z = z[keep]
         if keep is not None and pj is not None:
             pj = int(np.count_nonzero(keep[:pj])) if keep[pj] else None
         if not dense and pix.size == 0:

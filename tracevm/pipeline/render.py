@@ -182,8 +182,11 @@ class _Draw:
         pix -= y0
         pix *= W
         pix += i
-        np.clip(z, 0.0, 1.0, out=z)     # window z is clamped to the depth range [0, 1]
         rs = call.raster
+        if rs.depth_test:
+            # window z is clamped to the depth range [0, 1]; without the depth test the
+            # merger never reads z (no test, no write: GL 1.5 §4.1.5), so skip it
+            np.clip(z, 0.0, 1.0, out=z)
         if pix.size >= DENSE_MIN:
             p0 = int(pix.min())
             if int(pix.max()) - p0 + 1 == pix.size:
@@ -199,7 +202,8 @@ class _Draw:
                 # Reorder it into raster order (one int scatter + gathers) and merge with
                 # slices.
                 rgba = np.take(rgba, inv, axis=1)
-                z = np.take(z, inv)
+                if rs.depth_test:
+                    z = np.take(z, inv)
                 pj = None
                 if pf:
                     pj = (probe.y - y0) * W + probe.x - p0
