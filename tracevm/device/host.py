@@ -211,6 +211,12 @@ class Host:
                             f"(raise it with --max-target-size)")
         self.device.set_render_target(w, h)
 
+    def tvRenderTargetSize(self, wref, href):
+        for r, v in ((wref, self.device.width), (href, self.device.height)):
+            if not isinstance(r, Ref):
+                raise self.fail("tvRenderTargetSize needs &width and &height")
+            r.set(v)
+
     def tvPresent(self):
         self.device.present()
 

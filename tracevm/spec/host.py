@@ -27,6 +27,9 @@ _LIST = [
     _h("tvRenderTarget", _p("width", Int()), _p("height", Int()),
        doc="Set the render-target size (overridden by --size)."),
     _h("tvPresent", doc="End a frame (both APIs)."),
+    _h("tvRenderTargetSize", _p("width", Ref(Int())), _p("height", Ref(Int())),
+       doc="The render target's size (after --size), for pre-transformed geometry that "
+           "should fill it."),
     # ---------------------------------------------------------------- textures and images
     _h("tvCreateTexture", _p("width", Int()), _p("height", Int()), _p("format", Any_()),
        _p("texels", Array(Int()), optional=True), ret=_T,
