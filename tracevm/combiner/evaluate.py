@@ -226,20 +226,27 @@ def _at(v, i, width):
 
 
 def evaluate(program: CombinerProgram, units: list, frags, *, api: str,
-             precision: str = "float32", probe=None) -> np.ndarray:
+             precision: str = "float32", probe=None, colors_clamped: bool = False) -> np.ndarray:
     """Run ``program`` on ``frags`` (a FragmentInputs of n fragments).
 
     units: the 8 TextureUnits of the draw. api: "gl" or "d3d". precision: "float32" or
     "unorm8" (see the module docstring). probe: None or an object with ``index`` (int
     fragment index in this batch, or None) and ``record(kind, **data)``.
+    ``colors_clamped``: the caller guarantees float32 primary/secondary planes already in
+    [0, 1] (the rasterizer clamps them), so the clamp below would copy them unchanged.
     Returns (4, n) float32 RGBA in [0, 1].
     """
     n = frags.n
     quant = quantize_unorm8 if precision == "unorm8" else _identity
-    primary = quant(np.clip(np.asarray(frags.primary, _F32), 0.0, 1.0))
+
+    def clamp(v):
+        v = np.asarray(v, _F32)
+        return v if colors_clamped else np.clip(v, 0.0, 1.0)
+
+    primary = quant(clamp(frags.primary))
     if program.specular_add or any(op.source is Source.SECONDARY for st in program.stages
                                    for ch in (st.rgb, st.alpha) for op in ch.args):
-        secondary = quant(np.clip(np.asarray(frags.secondary, _F32), 0.0, 1.0))
+        secondary = quant(clamp(frags.secondary))
     else:
         secondary = None          # never read: no stage sources it, no colour sum
     pidx = getattr(probe, "index", None) if probe is not None else None

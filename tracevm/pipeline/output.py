@@ -41,7 +41,7 @@ def compare(func: str, a, b) -> np.ndarray:
         return np.equal(a, b)
     if func == "notequal":
         return np.not_equal(a, b)
-    n = np.shape(a)
+    n = np.broadcast_shapes(np.shape(a), np.shape(b))     # a may be one z for all
     if func == "never":
         return np.zeros(n, bool)
     if func == "always":
@@ -127,13 +127,14 @@ def blend(src: np.ndarray, dst: np.ndarray, rs) -> np.ndarray:
 
 
 def merge_layer(color: np.ndarray, depth: np.ndarray, pix, rgba: np.ndarray,
-                z: np.ndarray, rs, probe=None, probe_j=None) -> None:
+                z, rs, probe=None, probe_j=None) -> None:
     """Output-merge one layer of fragments (distinct pixels) into a band.
 
     color: (4, m) float32 view, depth: (m,) float32 view, pix: (n,) int flat indices into
     them -- or a ``slice`` when the fragments are exactly the pixels of a contiguous range
     in order (dense bands: no gathers or scatters at all) --, rgba: (4, n) float32 combiner
-    output, z: (n,) float32 window depth. ``probe_j`` is the position of the probed
+    output, z: (n,) float32 window depth, or one float32 for every fragment (or None
+    without the depth test). ``probe_j`` is the position of the probed
     pixel's fragment in this layer (or None)."""
     dense = isinstance(pix, slice)
     keep = None
@@ -148,7 +149,8 @@ def merge_layer(color: np.ndarray, depth: np.ndarray, pix, rgba: np.ndarray,
         stored = depth[pix] if dense else np.take(depth, pix)
         ok = compare(rs.depth_func, z, stored)
         if pj is not None and (keep is None or keep[pj]):
-            probe.record("depth_test", z=z[pj], stored=stored[pj], func=rs.depth_func,
+            probe.record("depth_test", z=z[pj] if np.ndim(z) else z, stored=stored[pj],
+                         func=rs.depth_func,
                          passed=bool(ok[pj]))
         keep = ok if keep is None else (keep & ok)
     if keep is not None:
@@ -158,12 +160,12 @@ def merge_layer(color: np.ndarray, depth: np.ndarray, pix, rgba: np.ndarray,
             pix = np.flatnonzero(keep) + pix.start
             dense = False
             rgba = rgba[:, keep]
-            if rs.depth_test:          # z is read only by the depth test and write
+            if rs.depth_test and np.ndim(z):   # z is read only by the depth test and write
                 z = z[keep]
         else:
             pix = pix[keep]
             rgba = rgba[:, keep]
-            if rs.depth_test:          # z is read only by the depth test and write
+            if rs.depth_test and np.ndim(z):   # z is read only by the depth test and write
                 z = z[keep]
         if keep is not None and pj is not None:
             pj = int(np.count_nonzero(keep[:pj])) if keep[pj] else None

@@ -8,10 +8,12 @@ combiner program (which by definition outputs PRIMARY, plus the secondary colour
 """
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..combiner.program import Source
 from . import assemble, clip as clipmod, raster
 from .fragments import FragmentInputs
 from .output import merge_layer, quantize8
@@ -20,10 +22,13 @@ from .vertex import clip_positions, screen_map, texcoords, vertex_colors
 
 #: batches at least this large whose pixels tile a contiguous range merge with slices
 DENSE_MIN = 1024
+_ZERO4 = np.zeros((4, 1), np.float32)
+_ZERO4.flags.writeable = False
 
 
 def _evaluate(program, units, frags, api, precision, probe):
-    """The combiner (texturing included); the empty program is PRIMARY (+ SECONDARY)."""
+    """The combiner (texturing included); the empty program is PRIMARY (+ SECONDARY).
+    ``frags``' colours come from :meth:`_Draw.colors_and_coords`, clamped to [0, 1]."""
     if not program.stages:
         out = frags.primary.copy()
         if program.specular_add:
@@ -31,7 +36,8 @@ def _evaluate(program, units, frags, api, precision, probe):
             np.clip(out[:3], 0.0, 1.0, out=out[:3])
         return out
     from ..combiner.evaluate import evaluate
-    return evaluate(program, units, frags, api=api, precision=precision, probe=probe)
+    return evaluate(program, units, frags, api=api, precision=precision, probe=probe,
+                    colors_clamped=True)
 
 
 @dataclass
@@ -87,6 +93,12 @@ class _Draw:
         self.projected = [bool(vs.texture_projected[u]) if u < len(vs.texture_projected) else False
                           for u in range(8)]
         self.lod = {u: _needs_lod(call.units[u] if u < len(call.units) else None) for u in self.used}
+        prog = call.program
+        # the combiner reads the secondary colour only through a SECONDARY operand or the
+        # colour sum (combiner/program.py); the probe records it
+        self.need_secondary = (probe is not None or not prog.stages or prog.specular_add
+                               or any(op.source is Source.SECONDARY for st in prog.stages
+                                      for ch in (st.rgb, st.alpha) for op in ch.args))
 
     # -- shading and merging of one fragment batch -----------------------------------
     def colors_and_coords(self, val, grad_of, n):
@@ -94,8 +106,14 @@ class _Draw:
         (d/di, d/dj) arrays or None. Builds the FragmentInputs planes."""
         lay = self.layout
         primary = np.empty((4, n), np.float32)
-        secondary = np.empty((4, n), np.float32)
-        for plane, c0 in ((primary, 0), (secondary, 4)):
+        if self.need_secondary:
+            secondary = np.empty((4, n), np.float32)
+            planes = ((primary, 0), (secondary, 4))
+        else:
+            # no stage sources it, no colour sum, no probe: never read (a zero view)
+            secondary = np.broadcast_to(_ZERO4, (4, n))
+            planes = ((primary, 0),)
+        for plane, c0 in planes:
             for ch in range(4):
                 v = val(c0 + ch)
                 if isinstance(v, float):
@@ -106,7 +124,8 @@ class _Draw:
                     np.maximum(plane[ch], 0.0, out=plane[ch])
         if self.precision == "unorm8":
             quantize8(primary, out=primary)
-            quantize8(secondary, out=secondary)
+            if self.need_secondary:
+                quantize8(secondary, out=secondary)
         coords = [None] * 8
         derivs = [None] * 8
         for u in self.used:
@@ -117,8 +136,11 @@ class _Draw:
             q = None
             if self.projected[u]:
                 q = val(c0 + 3)
-                with np.errstate(divide="ignore", invalid="ignore"):
-                    np.divide(st, q, out=st)
+                if isinstance(q, float) and q == 1.0:
+                    q = 1.0               # s / 1 == s exactly: skip the divide
+                else:
+                    with np.errstate(divide="ignore", invalid="ignore"):
+                        np.divide(st, q, out=st)
             coords[u] = st
             if self.lod[u]:
                 d = np.zeros((6, n), np.float32)
@@ -161,7 +183,8 @@ class _Draw:
                 coords=[None if c is None else c[:, f:f + 1].copy() for c in frags.coords],
                 derivs=[None if d is None else d[:, f:f + 1].copy() for d in frags.derivs],
                 x=frags.x[f:f + 1], y=frags.y[f:f + 1])
-            probe.record("fragment", x=int(i[f]), y=int(j[f]), z=float(z[f]),
+            probe.record("fragment", x=int(i[f]), y=int(j[f]),
+                         z=float(z[f]) if np.ndim(z) else float(z),
                          inv_w=float(invw[f]) if np.ndim(invw) else float(invw),
                          primitive=int(prim_id[f]), primary=sub.primary[:, 0],
                          secondary=sub.secondary[:, 0],
@@ -183,10 +206,15 @@ class _Draw:
         pix *= W
         pix += i
         rs = call.raster
+        # z: (n,) float32, a float32 scalar (the same at every fragment) or None (no depth
+        # test: the merger never reads z, GL 1.5 §4.1.5)
+        zvec = z is not None and np.ndim(z) > 0
         if rs.depth_test:
-            # window z is clamped to the depth range [0, 1]; without the depth test the
-            # merger never reads z (no test, no write: GL 1.5 §4.1.5), so skip it
-            np.clip(z, 0.0, 1.0, out=z)
+            # window z is clamped to the depth range [0, 1]
+            if zvec:
+                np.clip(z, 0.0, 1.0, out=z)
+            else:
+                z = np.clip(z, np.float32(0.0), np.float32(1.0))
         if pix.size >= DENSE_MIN:
             p0 = int(pix.min())
             if int(pix.max()) - p0 + 1 == pix.size:
@@ -202,7 +230,7 @@ class _Draw:
                 # Reorder it into raster order (one int scatter + gathers) and merge with
                 # slices.
                 rgba = np.take(rgba, inv, axis=1)
-                if rs.depth_test:
+                if rs.depth_test and zvec:
                     z = np.take(z, inv)
                 pj = None
                 if pf:
@@ -228,7 +256,8 @@ class _Draw:
             if sel is None:
                 merge_layer(color, depth, pix, rgba, z, rs, probe, pj)
             else:
-                merge_layer(color, depth, pix[sel], rgba[:, sel], z[sel], rs, probe, pj)
+                merge_layer(color, depth, pix[sel], rgba[:, sel], z[sel] if zvec else z, rs,
+                            probe, pj)
 
     # -- triangles ----------------------------------------------------------------------
     def _to_screen(self, pos, tris_v, clipped):
@@ -335,12 +364,35 @@ class _Draw:
                             self.call.raster.cull, persp=persp)
         if tris.count == 0:
             return
+        # Window z is plane column 0. Without the depth test (and no probe to report it)
+        # the merger never reads it (GL 1.5 §4.1.5); a z plane that is the same constant
+        # in every triangle (a pretransformed quad) is the same value at every fragment.
+        # Either way the column is dropped from interpolation.
+        rs = self.call.raster
+        zconst = None
+        P = tris.planes
+        drop_z = not rs.depth_test and self.probe is None
+        if not drop_z and not (P[1:, 0] != 0.0).any():
+            one = np.float32(1.0)
+            # (ci*di + cj*dj) + c0 with ci = cj = 0 (either sign) and di, dj >= 0 is
+            # (ci + cj) + c0 -- the signed zero included -- at every fragment
+            zc = (P[1, 0] * one + P[2, 0] * one) + P[0, 0]
+            bits = zc.view(np.uint32)
+            if (bits == bits[0]).all():
+                zconst = zc[0]
+                drop_z = True
+        off = 0
+        if drop_z:
+            off = 1
+            tris = dataclasses.replace(tris, planes=np.ascontiguousarray(P[:, 1:]))
+            colpos = {c: k - 1 for c, k in colpos.items()}
+        wcol = 1 - off
         gcols = []
         for u in self.used:
             if self.lod[u]:
                 gcols += [colpos[c] for c in range(lay.tex[u], lay.tex[u] + 4) if c in colpos]
         if persp and gcols:
-            gcols = [1] + gcols
+            gcols = [wcol] + gcols
         gidx = {c: k for k, c in enumerate(gcols)}
         bh = raster.band_height(fb.width)
         band, item = raster.bin_bands(tris, bh)
@@ -354,9 +406,9 @@ class _Draw:
             for t, i, j in raster.band_chunks(tris, item[s:e], y0, y1):
                 n = t.size
                 Vp, G = raster.interpolate(tris, t, i, j, gcols)
-                z = Vp[0]
+                z = zconst if drop_z else Vp[0]
                 if persp:
-                    w = Vp[1]
+                    w = Vp[wcol]
                     rw = np.float32(1.0) / w
                 else:
                     w = np.float32(invw.flat[0])
@@ -382,7 +434,7 @@ class _Draw:
                     if rw is None:
                         return g
                     # d(a/w') = (d(a w') - a d(w')) / w' with w' the 1/w plane
-                    gw = G[:, gidx[1]]
+                    gw = G[:, gidx[wcol]]
                     a = val(col)
                     return (g - a[None, :] * gw) * rw[None, :]
 
