@@ -127,7 +127,7 @@ def blend(src: np.ndarray, dst: np.ndarray, rs) -> np.ndarray:
 
 
 def merge_layer(color: np.ndarray, depth: np.ndarray, pix, rgba: np.ndarray,
-                z, rs, probe=None, probe_j=None) -> None:
+                z, rs, probe=None, probe_j=None, rgba_clamped: bool = False) -> None:
     """Output-merge one layer of fragments (distinct pixels) into a band.
 
     color: (4, m) float32 view, depth: (m,) float32 view, pix: (n,) int flat indices into
@@ -135,7 +135,9 @@ def merge_layer(color: np.ndarray, depth: np.ndarray, pix, rgba: np.ndarray,
     in order (dense bands: no gathers or scatters at all) --, rgba: (4, n) float32 combiner
     output, z: (n,) float32 window depth, or one float32 for every fragment (or None
     without the depth test). ``probe_j`` is the position of the probed
-    pixel's fragment in this layer (or None)."""
+    pixel's fragment in this layer (or None). ``rgba_clamped``: the caller guarantees
+    ``rgba`` in [0, 1] (the combiner clamps every stage result), so without blending the
+    clamp before the write is the identity and is skipped."""
     dense = isinstance(pix, slice)
     keep = None
     pj = probe_j
@@ -185,6 +187,8 @@ def merge_layer(color: np.ndarray, depth: np.ndarray, pix, rgba: np.ndarray,
         if pj is not None:
             probe.record("blend", src=rgba[:, pj], dst=dst[:, pj], src_factor=rs.src_blend,
                          dst_factor=rs.dst_blend, result=out[:, pj])
+    elif rgba_clamped:
+        out = rgba
     else:
         out = np.minimum(rgba, 1.0)
         np.maximum(out, 0.0, out=out)
@@ -192,7 +196,8 @@ def merge_layer(color: np.ndarray, depth: np.ndarray, pix, rgba: np.ndarray,
         # a contiguous range, every channel written: round straight into the target
         quantize8(out, out=color[:, pix])
     else:
-        quantize8(out, out=out)
+        # never round the caller's array in place
+        out = quantize8(out, out=None if out is rgba else out)
         # one 1-D scatter per channel: measured ~3x faster than a 2-D fancy assignment
         for ch in range(4):
             if mask[ch]:

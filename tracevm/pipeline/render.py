@@ -201,8 +201,7 @@ class _Draw:
         depth = fb.depth[y0:y1, :].reshape(-1)
         # native-int flat indices: every gather/scatter below indexes with them, and numpy
         # converts int32 index arrays on each use (measured 2x slower scatters)
-        pix = j.astype(np.intp)
-        pix -= y0
+        pix = np.subtract(j, y0, dtype=np.intp)
         pix *= W
         pix += i
         rs = call.raster
@@ -236,7 +235,8 @@ class _Draw:
                 if pf:
                     pj = (probe.y - y0) * W + probe.x - p0
                     probe.events.extend(stash.pop(pf[0], []))
-                merge_layer(color, depth, slice(p0, p0 + pix.size), rgba, z, rs, probe, pj)
+                merge_layer(color, depth, slice(p0, p0 + pix.size), rgba, z, rs, probe, pj,
+                            rgba_clamped=True)
                 return
         lay = raster.layers(pix, color.shape[1])
         for sel in lay:
@@ -254,10 +254,10 @@ class _Draw:
                 if pj is not None:
                     probe.events.extend(stash.pop(fidx, []))
             if sel is None:
-                merge_layer(color, depth, pix, rgba, z, rs, probe, pj)
+                merge_layer(color, depth, pix, rgba, z, rs, probe, pj, rgba_clamped=True)
             else:
                 merge_layer(color, depth, pix[sel], rgba[:, sel], z[sel] if zvec else z, rs,
-                            probe, pj)
+                            probe, pj, rgba_clamped=True)
 
     # -- triangles ----------------------------------------------------------------------
     def _to_screen(self, pos, tris_v, clipped):
