@@ -210,27 +210,33 @@ def _spans(tris: Triangles, items: np.ndarray, r0: np.ndarray, r1: np.ndarray):
     are exact and the correctly rounded quotient is an integer exactly when the true
     quotient is one; otherwise it is at least 1/|A| away from any integer, far more than
     the rounding error -- ceil/floor of the float quotient is therefore exact."""
+    # Per-item values are repeated to their rows (no per-row gathers), and the three
+    # edges are handled together as (3, R) planes: the bounds are a max / min over the
+    # edges, which is exact and order-free.
     nr = r1 - r0 + 1
     R = int(nr.sum())
-    it = np.repeat(np.arange(items.size), nr)
-    j = r0[it] + (np.arange(R) - np.repeat(np.cumsum(nr) - nr, nr))
-    t = items[it]
+    start = np.cumsum(nr)
+    start -= nr
+    j = np.repeat(r0 - start, nr)
+    j += _arange(R)
+    t = np.repeat(items, nr)
     fj = j.astype(np.float64)
-    lo = tris.i0[t].astype(np.float64)
-    hi = tris.i1[t].astype(np.float64)
-    e = tris.edge[t]
+    lo = np.repeat(tris.i0[items].astype(np.float64), nr)
+    hi = np.repeat(tris.i1[items].astype(np.float64), nr)
+    e = np.repeat(tris.edge[items].T, nr, axis=1)          # (9, R)
+    A = e[0::3]
     with np.errstate(divide="ignore", invalid="ignore"):
-        for k in range(3):
-            A = e[:, 3 * k]
-            rhs = -(e[:, 3 * k + 1] * fj + e[:, 3 * k + 2])
-            q = rhs / A
-            pos = A > 0.0
-            neg = A < 0.0
-            lo = np.where(pos, np.maximum(lo, np.ceil(q)), lo)
-            hi = np.where(neg, np.minimum(hi, np.floor(q)), hi)
-            # A == 0 (horizontal edge): the whole row is in or out
-            out = (A == 0.0) & (rhs > 0.0)
-            hi = np.where(out, lo - 1.0, hi)
+        rhs = np.multiply(e[1::3], fj)
+        rhs += e[2::3]
+        np.negative(rhs, out=rhs)
+        q = rhs / A
+        # A > 0: i >= ceil(q); A < 0: i <= floor(q)
+        lo = np.maximum(lo, np.where(A > 0.0, np.ceil(q), -np.inf).max(axis=0))
+        hi = np.minimum(hi, np.where(A < 0.0, np.floor(q), np.inf).min(axis=0))
+        # A == 0 (horizontal edge): the whole row is in or out; an out row is left empty
+        # (hi < lo), which is all the enumeration looks at
+        out = ((A == 0.0) & (rhs > 0.0)).any(axis=0)
+        hi[out] = lo[out] - 1.0
     return t, j, lo.astype(np.int64), hi.astype(np.int64)
 
 
@@ -292,19 +298,28 @@ def interpolate(tris: Triangles, t: np.ndarray, i: np.ndarray, j: np.ndarray,
     whichever path a fragment takes."""
     n = t.size
     K = tris.planes.shape[1]
-    di = (i - tris.i0[t]).astype(np.float32)
-    dj = (j - tris.j0[t]).astype(np.float32)
     gc = list(grad_cols)
     if n == 0:
         return np.zeros((K, 0), np.float32), (np.zeros((2, len(gc), 0), np.float32) if gc else None)
     brk = np.flatnonzero(t[1:] != t[:-1]) + 1
     nruns = brk.size + 1
+    # fragments come in runs of one triangle: per-triangle values are repeated over the
+    # runs (cheaper than a per-fragment gather, same values)
+    starts = np.empty(nruns, np.int64)
+    starts[0] = 0
+    starts[1:] = brk
+    lens = np.empty(nruns, np.int64)
+    lens[:-1] = brk
+    lens[-1] = n
+    lens -= starts
+    tr = t[starts]
+    di = np.subtract(i, np.repeat(tris.i0[tr], lens)).astype(np.float32)
+    dj = np.subtract(j, np.repeat(tris.j0[tr], lens)).astype(np.float32)
     G = np.empty((2, len(gc), n), np.float32) if gc else None
-    V = np.empty((K, n), np.float32)
     if nruns * SLICE_RUN <= n:
-        starts = np.concatenate(([0], brk))
+        V = np.empty((K, n), np.float32)
         ends = np.concatenate((brk, [n]))
-        tmp = np.empty((K, int((ends - starts).max())), np.float32)
+        tmp = np.empty((K, int(lens.max())), np.float32)
         for s, e in zip(starts.tolist(), ends.tolist()):
             P = tris.planes[:, :, t[s]]            # (3, K)
             out = V[:, s:e]
@@ -317,24 +332,19 @@ def interpolate(tris: Triangles, t: np.ndarray, i: np.ndarray, j: np.ndarray,
                 G[0, :, s:e] = P[1][gc][:, None]
                 G[1, :, s:e] = P[2][gc][:, None]
         return V, G
-    # many small triangles: expand every plane coefficient to its fragments. Fragments
-    # come in runs of one triangle, so one np.repeat of the (3, K, runs) coefficients
-    # does what 3*K per-fragment gathers would, with the same values.
-    starts = np.empty(nruns, np.int64)
-    starts[0] = 0
-    starts[1:] = brk
-    lens = np.empty(nruns, np.int64)
-    lens[:-1] = brk
-    lens[-1] = n
-    lens -= starts
-    C = np.repeat(tris.planes[:, :, t[starts]], lens, axis=2)      # (3, K, n)
-    np.multiply(C[1], di, out=V)
-    tmp = np.multiply(C[2], dj)
+    # many small triangles: expand the plane coefficients to their fragments, one
+    # coefficient set at a time (each (K, n) block stays in cache), in the slice path's
+    # order (ci*di + cj*dj) + c0
+    P = tris.planes[:, :, tr]                      # (3, K, runs)
+    V = np.repeat(P[1], lens, axis=1)
+    V *= di
+    tmp = np.repeat(P[2], lens, axis=1)
+    tmp *= dj
     V += tmp
-    V += C[0]
+    V += np.repeat(P[0], lens, axis=1)
     for g, k in enumerate(gc):
-        G[0, g] = C[1, k]
-        G[1, g] = C[2, k]
+        G[0, g] = np.repeat(P[1, k], lens)
+        G[1, g] = np.repeat(P[2, k], lens)
     return V, G
 
 
