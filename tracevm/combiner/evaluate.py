@@ -35,6 +35,12 @@ import numpy as np
 from .program import CombinerProgram, Op, Source, Stage
 from ..texture.sample import sample
 
+# np.clip on a float array ends in this ufunc (numpy _methods._clip); calling it directly
+# skips three Python wrapper layers per call, with the same results
+try:
+    from numpy._core.umath import clip as _uclip
+except ImportError:  # pragma: no cover - numpy < 2
+    _uclip = np.clip
 _F32 = np.float32
 _HALF = _F32(0.5)
 _ONE = _F32(1.0)
@@ -115,9 +121,9 @@ class _Texels:
             # The raw texel is read again only through this cache entry, so clamp it in
             # place and forget it (a later raw() read samples afresh).
             del self.raw_cache[u]
-            val = self.quant(np.clip(val, 0.0, 1.0, out=val))
+            val = self.quant(_uclip(val, 0.0, 1.0, out=val))
         else:
-            val = self.quant(np.clip(val, 0.0, 1.0))
+            val = self.quant(_uclip(val, 0.0, 1.0))
         self.color_cache[u] = val
         return val
 
@@ -167,7 +173,7 @@ def _scale_clamp(x, scale: float, out: np.ndarray) -> None:
     """``out[:] = clamp(x * scale, 0, 1)``; a scale of 1 is skipped (x * 1 == x exactly)."""
     if scale != 1.0:
         x = x * _F32(scale)
-    np.clip(x, 0.0, 1.0, out=out)
+    _uclip(x, 0.0, 1.0, out=out)
 
 
 def _apply(op: Op, a, n_rgb: Optional[int]):
@@ -241,7 +247,7 @@ def evaluate(program: CombinerProgram, units: list, frags, *, api: str,
 
     def clamp(v):
         v = np.asarray(v, _F32)
-        return v if colors_clamped else np.clip(v, 0.0, 1.0)
+        return v if colors_clamped else _uclip(v, 0.0, 1.0)
 
     primary = quant(clamp(frags.primary))
     if program.specular_add or any(op.source is Source.SECONDARY for st in program.stages
@@ -325,7 +331,7 @@ def evaluate(program: CombinerProgram, units: list, frags, *, api: str,
         # D3DRENDERSTATE_SPECULARENABLE / GL COLOR_SUM: rgb += secondary.rgb, clamped; alpha
         # unchanged (Wine adds specular * (1, 1, 1, 0)).
         out = np.empty((4, n), _F32)
-        out[0:3] = np.clip(prev[0:3] + secondary[0:3], 0.0, 1.0)
+        out[0:3] = _uclip(prev[0:3] + secondary[0:3], 0.0, 1.0)
         out[3] = prev[3]
         prev = quant(out)
         if rec:

@@ -217,13 +217,13 @@ def _spans(tris: Triangles, items: np.ndarray, r0: np.ndarray, r1: np.ndarray):
     R = int(nr.sum())
     start = np.cumsum(nr)
     start -= nr
-    j = np.repeat(r0 - start, nr)
+    j = (r0 - start).repeat(nr)
     j += _arange(R)
-    t = np.repeat(items, nr)
+    t = items.repeat(nr)
     fj = j.astype(np.float64)
-    lo = np.repeat(tris.i0[items].astype(np.float64), nr)
-    hi = np.repeat(tris.i1[items].astype(np.float64), nr)
-    e = np.repeat(tris.edge[items].T, nr, axis=1)          # (9, R)
+    lo = tris.i0[items].astype(np.float64).repeat(nr)
+    hi = tris.i1[items].astype(np.float64).repeat(nr)
+    e = tris.edge[items].T.repeat(nr, axis=1)          # (9, R)
     A = e[0::3]
     with np.errstate(divide="ignore", invalid="ignore"):
         rhs = np.multiply(e[1::3], fj)
@@ -258,10 +258,10 @@ def _enumerate(t, j, lo, hi):
     off = np.cumsum(cnt)
     off -= cnt
     np.subtract(lo, off, out=off)
-    i = np.repeat(off, cnt)
+    i = off.repeat(cnt)
     i += _arange(tot)
     # repeating t and j directly equals gathering them at repeat(arange, cnt)
-    return np.repeat(t, cnt), i, np.repeat(j, cnt)
+    return t.repeat(cnt), i, j.repeat(cnt)
 
 
 def band_chunks(tris: Triangles, items: np.ndarray, y0: int, y1: int):
@@ -313,8 +313,8 @@ def interpolate(tris: Triangles, t: np.ndarray, i: np.ndarray, j: np.ndarray,
     lens[-1] = n
     lens -= starts
     tr = t[starts]
-    di = np.subtract(i, np.repeat(tris.i0[tr], lens)).astype(np.float32)
-    dj = np.subtract(j, np.repeat(tris.j0[tr], lens)).astype(np.float32)
+    di = np.subtract(i, tris.i0[tr].repeat(lens)).astype(np.float32)
+    dj = np.subtract(j, tris.j0[tr].repeat(lens)).astype(np.float32)
     G = np.empty((2, len(gc), n), np.float32) if gc else None
     if nruns * SLICE_RUN <= n:
         V = np.empty((K, n), np.float32)
@@ -336,15 +336,15 @@ def interpolate(tris: Triangles, t: np.ndarray, i: np.ndarray, j: np.ndarray,
     # coefficient set at a time (each (K, n) block stays in cache), in the slice path's
     # order (ci*di + cj*dj) + c0
     P = tris.planes[:, :, tr]                      # (3, K, runs)
-    V = np.repeat(P[1], lens, axis=1)
+    V = P[1].repeat(lens, axis=1)
     V *= di
-    tmp = np.repeat(P[2], lens, axis=1)
+    tmp = P[2].repeat(lens, axis=1)
     tmp *= dj
     V += tmp
-    V += np.repeat(P[0], lens, axis=1)
+    V += P[0].repeat(lens, axis=1)
     for g, k in enumerate(gc):
-        G[0, g] = np.repeat(P[1, k], lens)
-        G[1, g] = np.repeat(P[2, k], lens)
+        G[0, g] = P[1, k].repeat(lens)
+        G[1, g] = P[2, k].repeat(lens)
     return V, G
 
 
