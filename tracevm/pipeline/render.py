@@ -218,7 +218,7 @@ class _Draw:
             p0 = int(pix.min())
             if int(pix.max()) - p0 + 1 == pix.size:
                 inv = np.full(pix.size, -1, np.int64)
-                inv[pix - p0] = raster._arange(pix.size)
+                inv[pix - p0 if p0 else pix] = raster._arange(pix.size)
                 if inv.min() < 0:
                     inv = None            # a pixel repeats: not a permutation
             else:
@@ -441,7 +441,9 @@ class _Draw:
                 primary, secondary, coords, derivs = self.colors_and_coords(val, grad_of, n)
                 frags = FragmentInputs(primary, secondary, coords, derivs,
                                        x=i.astype(np.int32), y=j.astype(np.int32))
-                self.shade_merge(frags, z, w, tris.src[t], y0, y1)
+                # primitive ids are read only by the probe
+                pid = tris.src[t] if self.probe is not None else None
+                self.shade_merge(frags, z, w, pid, y0, y1)
 
     # -- lines and points -----------------------------------------------------------------
     def segments(self, xs, ys, zs, invw, attr, prim_id):
