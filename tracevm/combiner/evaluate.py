@@ -269,11 +269,12 @@ def evaluate(program: CombinerProgram, units: list, frags, *, api: str,
         m00, m01, m10, m11 = (_F32(m) for m in st.bump.matrix)
         du, dv = raw[0], raw[1]
         # du' = m00*du + m10*dv, dv' = m01*du + m11*dv (program.py; Wine GLSL/ARB/ATI).
-        dup = (m00 * du + m10 * dv).astype(_F32)
-        dvp = (m01 * du + m11 * dv).astype(_F32)
+        dup = (m00 * du + m10 * dv).astype(_F32, copy=False)
+        dvp = (m01 * du + m11 * dv).astype(_F32, copy=False)
         lum = None
         if st.bump.luminance:
-            lum = np.clip(raw[2] * _F32(st.bump.lscale) + _F32(st.bump.loffset), 0.0, 1.0).astype(_F32)
+            lum = _uclip(raw[2] * _F32(st.bump.lscale) + _F32(st.bump.loffset), 0.0,
+                         1.0).astype(_F32, copy=False)
         ctx.add_bump(st.bump.target_unit, dup, dvp, lum)
 
     prev = primary

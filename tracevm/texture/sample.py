@@ -342,8 +342,8 @@ def _levels_and_filters(unit, tex, derivs, api, is3d, n):
     rho2 = np.maximum(rx, ry)
     with np.errstate(divide="ignore", invalid="ignore"):
         # log2(rho) = 0.5 * log2(rho^2); rho = 0 gives -inf, i.e. magnification.
-        lam = (_F32(0.5) * np.log2(rho2) + _F32(unit.lod_bias)).astype(_F32)
-    lam = np.nan_to_num(lam, nan=0.0, posinf=1e6, neginf=-1e6).astype(_F32)
+        lam = (_F32(0.5) * np.log2(rho2) + _F32(unit.lod_bias)).astype(_F32, copy=False)
+    lam = np.nan_to_num(lam, nan=0.0, posinf=1e6, neginf=-1e6).astype(_F32, copy=False)
 
     mip = unit.mip_filter
     # GL 1.5 §3.8.8: c = 0.5 only for MAG LINEAR with MIN NEAREST_MIPMAP_{NEAREST,LINEAR}.
@@ -363,7 +363,7 @@ def _levels_and_filters(unit, tex, derivs, api, is3d, n):
         top = lp >= _F32(q - base)
         la = np.where(minify, np.where(top, q, base + fl.astype(np.int64)), base)
         lb = np.where(minify & ~top, la + 1, la)
-        f = np.where(minify & ~top, lp - fl, _F32(0)).astype(_F32)
+        f = np.where(minify & ~top, lp - fl, _F32(0)).astype(_F32, copy=False)
     return lam, la, lb, f, lin_a, min_lin
 
 
