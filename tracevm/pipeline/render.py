@@ -101,9 +101,11 @@ class _Draw:
                                       for ch in (st.rgb, st.alpha) for op in ch.args))
 
     # -- shading and merging of one fragment batch -----------------------------------
-    def colors_and_coords(self, val, grad_of, n):
+    def colors_and_coords(self, val, grad_of, n, val_into=None):
         """val(col) -> (n,) float32 value of attribute column ``col``; grad_of(col) ->
-        (d/di, d/dj) arrays or None. Builds the FragmentInputs planes."""
+        (d/di, d/dj) arrays or None; val_into(col, out) (optional) writes the value of a
+        varying column into the (n,) row ``out`` (no temporary) and returns True, or
+        returns False for a constant column. Builds the FragmentInputs planes."""
         lay = self.layout
         primary = np.empty((4, n), np.float32)
         if self.need_secondary:
@@ -132,7 +134,8 @@ class _Draw:
             c0 = lay.tex[u]
             st = np.empty((3, n), np.float32)
             for ch in range(3):
-                st[ch] = val(c0 + ch)
+                if val_into is None or not val_into(c0 + ch, st[ch]):
+                    st[ch] = val(c0 + ch)
             q = None
             if self.projected[u]:
                 q = val(c0 + 3)
@@ -438,7 +441,21 @@ class _Draw:
                     a = val(col)
                     return (g - a[None, :] * gw) * rw[None, :]
 
-                primary, secondary, coords, derivs = self.colors_and_coords(val, grad_of, n)
+                def val_into(col, out, Vp=Vp, rw=rw, cache=cache):
+                    # not cached: ``out`` may be changed in place afterwards (q divide)
+                    if col in const:
+                        return False
+                    v = cache.get(col)
+                    if v is not None:
+                        out[...] = v
+                    elif rw is None:
+                        out[...] = Vp[colpos[col]]
+                    else:
+                        np.multiply(Vp[colpos[col]], rw, out=out)    # = val(col)
+                    return True
+
+                primary, secondary, coords, derivs = self.colors_and_coords(val, grad_of, n,
+                                                                            val_into)
                 frags = FragmentInputs(primary, secondary, coords, derivs,
                                        x=i.astype(np.int32), y=j.astype(np.int32))
                 # primitive ids are read only by the probe
