@@ -106,9 +106,10 @@ def blend_factor(name: str, src: np.ndarray, dst: np.ndarray, const) -> object:
     raise ValueError(f"unknown blend factor {name!r}")
 
 
-def blend(src: np.ndarray, dst: np.ndarray, rs) -> np.ndarray:
+def blend(src: np.ndarray, dst: np.ndarray, rs, src_clamped: bool = False) -> np.ndarray:
     """clamp(src * F_src + dst * F_dst), (4, n) float32 (FUNC_ADD, the only equation of
-    GL 1.x core and D3D6/7; the result is clamped, GL 1.5 §4.1.8)."""
+    GL 1.x core and D3D6/7; the result is clamped, GL 1.5 §4.1.8). ``src_clamped``: src
+    is known to be in [0, 1] (dst always is: the target stores k/255)."""
     fs = blend_factor(rs.src_blend, src, dst, rs.blend_color)
     fd = blend_factor(rs.dst_blend, src, dst, rs.blend_color)
     a = (src if fs == 1.0 else None) if isinstance(fs, float) else src * fs
@@ -121,6 +122,12 @@ def blend(src: np.ndarray, dst: np.ndarray, rs) -> np.ndarray:
         out = np.array(b, np.float32, copy=True) if b is dst else b
     else:
         out = np.add(a, b, out=a if a is not src else None, dtype=np.float32)
+    if (src_clamped and (a is None or b is None)
+            and "constant" not in rs.src_blend and "constant" not in rs.dst_blend):
+        # one term: a value in [0, 1] times a factor in [0, 1] (every non-constant factor
+        # is built from src, dst, 1 - src or 1 - dst) stays in [0, 1] in float32, so the
+        # clamp is the identity
+        return out
     np.minimum(out, 1.0, out=out)
     np.maximum(out, 0.0, out=out)
     return out
@@ -183,7 +190,7 @@ def merge_layer(color: np.ndarray, depth: np.ndarray, pix, rgba: np.ndarray,
         return
     if rs.blend:
         dst = color[:, pix] if dense else np.take(color, pix, axis=1)
-        out = blend(rgba, dst, rs)
+        out = blend(rgba, dst, rs, src_clamped=rgba_clamped)
         if pj is not None:
             probe.record("blend", src=rgba[:, pj], dst=dst[:, pj], src_factor=rs.src_blend,
                          dst_factor=rs.dst_blend, result=out[:, pj])
