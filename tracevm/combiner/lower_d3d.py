@@ -56,6 +56,7 @@ from __future__ import annotations
 from typing import Optional
 
 from .program import (Bump, Channel, CombinerProgram, Op, Operand, Source, Stage,
+from ..spec.d3d import TSS_BY_NAME
                       passthrough_alpha, passthrough_channel)
 from ..spec import enums as _enums
 
@@ -86,21 +87,11 @@ _SELECTORS = {
     _v("D3DTA_SPECULAR"): Source.SECONDARY,
 }
 
-# Defaults of the DX6 stage states (semantics.md §1.1), for dicts that omit a state.
-_DEFAULTS = {
-    "D3DTSS_COLORARG1": _TA_TEXTURE, "D3DTSS_COLORARG2": _v("D3DTA_CURRENT"),
-    "D3DTSS_ALPHAARG1": _TA_TEXTURE, "D3DTSS_ALPHAARG2": _v("D3DTA_CURRENT"),
-}
-
-
 def _state(ss: dict, name: str, stage: int):
+    """A stage state, or its DX6 default from the spec when the dict omits it."""
     v = ss.get(name)
     if v is None:
-        if name == "D3DTSS_COLOROP":
-            return _TOP["MODULATE"] if stage == 0 else _TOP["DISABLE"]
-        if name == "D3DTSS_ALPHAOP":
-            return _TOP["SELECTARG1"] if stage == 0 else _TOP["DISABLE"]
-        return _DEFAULTS.get(name, 0)
+        return TSS_BY_NAME[name].default_for(stage)
     return v
 
 

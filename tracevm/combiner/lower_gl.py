@@ -41,6 +41,7 @@ from __future__ import annotations
 from typing import Optional
 
 from .program import (Bump, Channel, CombinerProgram, Op, Operand, OP_ARITY, Source, Stage,
+from ..spec.gl import TEXENV_PNAMES
                       passthrough_alpha, passthrough_channel)
 from ..spec import enums as _enums
 
@@ -96,24 +97,16 @@ _ONE_MINUS_SRC_COLOR = _v("GL_ONE_MINUS_SRC_COLOR")
 _SRC_ALPHA = _v("GL_SRC_ALPHA")
 _ONE_MINUS_SRC_ALPHA = _v("GL_ONE_MINUS_SRC_ALPHA")
 
-# Initial texenv state (GL 1.5 §3.8.13, ARB_texture_env_combine, NV_texture_env_combine4),
-# for dicts that omit a pname.
-_DEFAULTS = {
-    "GL_TEXTURE_ENV_MODE": _MODE_MODULATE,
-    "GL_COMBINE_RGB": _MODE_MODULATE, "GL_COMBINE_ALPHA": _MODE_MODULATE,
-    "GL_SOURCE0_RGB": _v("GL_TEXTURE"), "GL_SOURCE1_RGB": _v("GL_PREVIOUS"),
-    "GL_SOURCE2_RGB": _v("GL_CONSTANT"), "GL_SOURCE3_RGB_NV": _v("GL_ZERO"),
-    "GL_SOURCE0_ALPHA": _v("GL_TEXTURE"), "GL_SOURCE1_ALPHA": _v("GL_PREVIOUS"),
-    "GL_SOURCE2_ALPHA": _v("GL_CONSTANT"), "GL_SOURCE3_ALPHA_NV": _v("GL_ZERO"),
-    "GL_OPERAND0_RGB": _SRC_COLOR, "GL_OPERAND1_RGB": _SRC_COLOR,
-    "GL_OPERAND2_RGB": _SRC_ALPHA, "GL_OPERAND3_RGB_NV": _ONE_MINUS_SRC_COLOR,
-    "GL_OPERAND0_ALPHA": _SRC_ALPHA, "GL_OPERAND1_ALPHA": _SRC_ALPHA,
-    "GL_OPERAND2_ALPHA": _SRC_ALPHA, "GL_OPERAND3_ALPHA_NV": _ONE_MINUS_SRC_ALPHA,
-    "GL_RGB_SCALE": 1.0, "GL_ALPHA_SCALE": 1.0,
-    "GL_TEXTURE_ENV_COLOR": (0.0, 0.0, 0.0, 0.0),
-    "GL_BUMP_TARGET_ATI": GL_TEXTURE0,
-    "GL_BUMP_ROT_MATRIX_ATI": (1.0, 0.0, 0.0, 1.0),
-}
+# Initial texenv state for dicts that omit a pname: the spec's defaults (GL 1.5 §3.8.13,
+# ARB_texture_env_combine, NV_texture_env_combine4); the bump matrix is ATI_envmap_bumpmap's
+# identity (a glTexBumpParameter value, not a texenv pname).
+def _defaults() -> dict:
+    d = {sd.name: sd.default for sd in TEXENV_PNAMES.values()}
+    d["GL_BUMP_ROT_MATRIX_ATI"] = (1.0, 0.0, 0.0, 1.0)
+    return d
+
+
+_DEFAULTS = _defaults()
 
 
 def _get(env: dict, name: str):
