@@ -56,9 +56,9 @@ from __future__ import annotations
 from typing import Optional
 
 from .program import (Bump, Channel, CombinerProgram, Op, Operand, Source, Stage,
-from ..spec.d3d import TSS_BY_NAME
                       passthrough_alpha, passthrough_channel)
 from ..spec import enums as _enums
+from ..spec.d3d import TSS_BY_NAME
 
 
 def _v(name: str) -> int:

@@ -41,9 +41,9 @@ from __future__ import annotations
 from typing import Optional
 
 from .program import (Bump, Channel, CombinerProgram, Op, Operand, OP_ARITY, Source, Stage,
-from ..spec.gl import TEXENV_PNAMES
                       passthrough_alpha, passthrough_channel)
 from ..spec import enums as _enums
+from ..spec.gl import TEXENV_PNAMES
 
 
 def _v(name: str) -> int:
