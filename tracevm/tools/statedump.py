@@ -464,16 +464,24 @@ def _run_kw(args) -> dict:
     return run_options(args)
 
 
+def _options(args: argparse.Namespace, command: str):
+    """(call set, run options) from the command line, or None after printing the usage
+    error (a bad call set or size)."""
+    try:
+        return _callset(args), _run_kw(args)
+    except (CallSetError, ValueError) as e:
+        print(f"tracevm {command}: error: {e}", file=sys.stderr)
+        return None
+
+
 def cmd_dump_state(args: argparse.Namespace) -> int:
     """``tracevm dump --state``: 0 on success, 1 on a trace error, 2 on a bad call set."""
     from .explain import report_error
 
-    try:
-        cs = _callset(args)
-        kw = _run_kw(args)
-    except (CallSetError, ValueError) as e:
-        print(f"tracevm dump: error: {e}", file=sys.stderr)
+    opts = _options(args, "dump")
+    if opts is None:
         return 2
+    cs, kw = opts
     warns: list = []
     try:
         snaps = collect(args.trace, cs, warnings=warns, **kw)
@@ -494,12 +502,10 @@ def cmd_diff_state(args: argparse.Namespace) -> int:
     the states differ), 1 on a trace error, 2 on a bad call set."""
     from .explain import report_error
 
-    try:
-        cs = _callset(args)
-        kw = _run_kw(args)
-    except (CallSetError, ValueError) as e:
-        print(f"tracevm diff-state: error: {e}", file=sys.stderr)
+    opts = _options(args, "diff-state")
+    if opts is None:
         return 2
+    cs, kw = opts
     warns: list = []
     try:
         sa = collect(args.trace_a, cs, warnings=warns, **kw)
