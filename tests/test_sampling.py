@@ -220,3 +220,84 @@ def test_batches_mix_levels_and_filters():
     for k in range(5):
         one = sample(u, c[:, k:k + 1], d[:, k:k + 1], api="gl")
         np.testing.assert_allclose(batch[:, k], one[:, 0], atol=1e-7)
+
+
+# ---------------------------------------------------------------- channel compaction
+# The fast paths filter only the distinct varying channels a program reads
+# (texture/sample.py ``_compact``); the result must be bit-identical to filtering all four.
+
+def _texture_with_channel_patterns(d=1, h=8, w=8, seed=3):
+    rng = np.random.default_rng(seed)
+    lv = np.empty((4, d, h, w), np.float32)
+    lv[0] = rng.random((d, h, w))
+    lv[1] = lv[0]                       # a duplicate of R
+    lv[2] = 0.25                        # constant
+    lv[3] = rng.random((d, h, w))       # distinct
+    return Texture(levels=[lv], base_format="rgba", target="3d" if d > 1 else "2d")
+
+
+def _bits(a):
+    return np.ascontiguousarray(a, np.float32).view(np.uint32)
+
+
+@pytest.mark.parametrize("mode", ["wrap", "mirror", "clamp_to_edge", "border", "clamp"])
+@pytest.mark.parametrize("filt", ["nearest", "linear"])
+@pytest.mark.parametrize("border", [(0.5, 0.5, 0.25, 0.9), (0.1, 0.7, 0.0, 1.0)])
+@pytest.mark.parametrize("is3d", [False, True])
+def test_compacted_channels_are_bit_identical(mode, filt, border, is3d):
+    tex = _texture_with_channel_patterns(d=4 if is3d else 1)
+    u = TextureUnit(texture=tex, mag_filter=filt, min_filter=filt, address=(mode,) * 3,
+                    border_color=border, target="3d" if is3d else "2d")
+    rng = np.random.default_rng(11)
+    c = (rng.random((3, 300)) * 1.6 - 0.3).astype(np.float32)
+    plain = Texture(levels=tex.levels, base_format="rgba", target=tex.target)
+    ref = sample(TextureUnit(texture=plain, mag_filter=filt, min_filter=filt, address=(mode,) * 3,
+                             border_color=border, target=u.target), c, None, api="gl",
+                 channels=None)
+    for chans in [None, (True, True, True, True), (True, True, True, False),
+                  (False, False, False, True), (False, True, True, False),
+                  (False, False, True, False)]:
+        out = sample(u, c, None, api="gl", channels=chans)
+        for k in range(4):
+            if chans is None or chans[k]:
+                np.testing.assert_array_equal(_bits(out[k]), _bits(ref[k]), err_msg=f"{chans} ch{k}")
+            else:
+                # unread: 0 on the fast paths, the real value on the general path
+                assert not out[k].any() or np.array_equal(_bits(out[k]), _bits(ref[k]))
+
+
+def test_compaction_keeps_a_border_that_breaks_a_channel_pattern():
+    # G equals R and B is constant in the image, but not in the border colour: with a
+    # border-reading mode the channels must be filtered separately.
+    tex = _texture_with_channel_patterns()
+    u = TextureUnit(texture=tex, mag_filter="linear", min_filter="linear",
+                    address=("border", "border", "wrap"), border_color=(0.0, 1.0, 0.75, 0.0))
+    c = coords((-0.01, 0.5), (0.5, 0.5), (1.0, 1.0))
+    out = sample(u, c, None, api="gl")
+    assert out[1, 0] != out[0, 0] and out[2, 0] != 0.25      # border blended in
+    assert out[1, 1] == out[0, 1] and out[2, 1] == np.float32(0.25)   # inside: the pattern
+
+
+def test_texel_channels_of_programs():
+    from tracevm.combiner.program import (Bump, Channel, CombinerProgram, Op, Operand, Source,
+                                          Stage, passthrough_alpha)
+    T, P = Source.TEXTURE, Source.PREVIOUS
+    rgb_only = Stage(unit=0, rgb=Channel(Op.MODULATE, (Operand(T), Operand(P))),
+                     alpha=passthrough_alpha())
+    alpha_only = Stage(unit=1, rgb=Channel(Op.MODULATE, (Operand(T, alpha=True), Operand(P))),
+                       alpha=Channel(Op.REPLACE, (Operand(T),)))
+    dot_alpha = Stage(unit=2, rgb=Channel(Op.REPLACE, (Operand(P),)),
+                      alpha=Channel(Op.DOT3, (Operand(T), Operand(P))))
+    cross = Stage(unit=None, rgb=Channel(Op.REPLACE, (Operand(Source.TEXTURE_N, unit=5),)),
+                  alpha=passthrough_alpha())
+    bump = Stage(unit=3, rgb=Channel(Op.REPLACE, (Operand(P),)), alpha=passthrough_alpha(),
+                 kind="bump", bump=Bump(target_unit=4, luminance=True))
+    bump2 = Stage(unit=6, rgb=Channel(Op.REPLACE, (Operand(P),)), alpha=passthrough_alpha(),
+                  kind="bump", bump=Bump(target_unit=4))
+    premod = Stage(unit=4, rgb=Channel(Op.REPLACE, (Operand(T),)), alpha=passthrough_alpha(),
+                   texture_scale_unit=7)
+    prog = CombinerProgram(stages=(rgb_only, alpha_only, dot_alpha, cross, bump, bump2, premod))
+    F, Tr = False, True
+    assert prog.texel_channels == {
+        0: (Tr, Tr, Tr, F), 1: (F, F, F, Tr), 2: (Tr, Tr, Tr, F), 5: (Tr, Tr, Tr, F),
+        3: (Tr, Tr, Tr, F), 6: (Tr, Tr, F, F), 4: (Tr, Tr, Tr, F), 7: (Tr, Tr, Tr, F)}

@@ -59,8 +59,9 @@ def _identity(x: np.ndarray) -> np.ndarray:
 class _Texels:
     """Lazy, cached texture reads of one batch."""
 
-    def __init__(self, units, frags, api, quant, probe, pidx):
+    def __init__(self, units, frags, api, quant, probe, pidx, channels):
         self.units = units
+        self.channels = channels  # unit -> channels read (CombinerProgram.texel_channels)
         self.frags = frags
         self.api = api
         self.quant = quant
@@ -97,7 +98,7 @@ class _Texels:
                 coords[1] += off[1]
             derivs = self.frags.derivs[u] if u < len(self.frags.derivs) else None
             val = sample(unit, coords, derivs, api=self.api, probe=self.probe,
-                         probe_index=self.pidx, unit_index=u)
+                         probe_index=self.pidx, unit_index=u, channels=self.channels.get(u))
         self.raw_cache[u] = val
         return val
 
@@ -259,7 +260,8 @@ def evaluate(program: CombinerProgram, units: list, frags, *, api: str,
     if pidx is not None and not (0 <= pidx < n):
         pidx = None
     rec = probe is not None and pidx is not None
-    ctx = _Texels(units, frags, api, quant, probe if rec else None, pidx)
+    ctx = _Texels(units, frags, api, quant, probe if rec else None, pidx,
+                  {} if rec else program.texel_channels)
 
     # Pass 1: bump stages, so every read of a target unit sees its perturbed coordinates.
     for st in program.stages:

@@ -50,6 +50,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from enum import Enum
+from functools import cached_property
 from typing import Optional
 
 
@@ -163,6 +164,41 @@ class CombinerProgram:
             if st.texture_scale_unit is not None:
                 used.add(st.texture_scale_unit)
         return used
+
+    @cached_property
+    def texel_channels(self) -> dict:
+        """unit -> (r, g, b, a) bools: the channels of the unit's filtered texel that some
+        operand or bump stage reads (the sampler may skip the others). An RGB-group
+        operand reads R, G, B (A with ``alpha``); an alpha-group operand reads A, except
+        under DOT3, which takes its operands' RGB (see the module docstring); a bump stage
+        reads du, dv (and L with ``luminance``) of its own unit. A D3DTOP_PREMODULATE
+        product reads the same channels of both units."""
+        need: dict = {}
+
+        def mark(u, chans):
+            if u is not None:
+                cur = need.setdefault(u, [False] * 4)
+                for c in chans:
+                    cur[c] = True
+
+        for st in self.stages:
+            if st.kind == "bump" and st.bump is not None:
+                mark(st.unit, (0, 1, 2) if st.bump.luminance else (0, 1))
+            for ch, is_alpha in ((st.rgb, False), (st.alpha, True)):
+                for a in ch.args:
+                    if a.source is Source.TEXTURE:
+                        units = (st.unit, st.texture_scale_unit)
+                    elif a.source is Source.TEXTURE_N:
+                        units = (a.unit,)
+                    else:
+                        continue
+                    if a.alpha or (is_alpha and ch.op is not Op.DOT3):
+                        chans = (3,)
+                    else:
+                        chans = (0, 1, 2)
+                    for u in units:
+                        mark(u, chans)
+        return {u: tuple(v) for u, v in need.items()}
 
 
 def passthrough_channel() -> Channel:

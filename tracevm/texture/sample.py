@@ -2,8 +2,9 @@
 
 Everything works on whole fragment batches: coordinates are ``(3, n)`` float32 planes, a
 texture level is a planar ``(4, d, h, w)`` array, and every texel fetch is one ``np.take``
-on the flattened ``(4, d*h*w)`` level with integer indices computed once for all four
-channels.
+on the flattened ``(k, d*h*w)`` rows of the level with integer indices computed once for
+all channels -- ``k <= 4`` being the distinct varying channels the program reads (see
+"channel compaction" below).
 
 Conventions (shared by both APIs):
 
@@ -188,16 +189,18 @@ def _apply_border(tex, outs, border):
 def _bilinear_2d(plane, h, w, s, t, fns, border):
     """Bilinear filter of one 2D float32 level, the fast form of :func:`_filter_level`.
 
-    The four footprint indices go into one (4, m) index block and all 4 channels of all
+    plane: (k, h*w) float32 channel rows; border: (k,) their border values.
+    The four footprint indices go into one (4, m) index block and all k channels of all
     4 texels come from a single ``np.take``. The weighting is two horizontal lerps and a
     vertical one, ``p + (q - p) * f`` in float32, done in place in the gathered block (no
-    temporaries): 9 passes over (4, m) instead of the 4 weights and 7 passes of the
+    temporaries): 9 passes over (k, m) instead of the 4 weights and 7 passes of the
     ``sum(w_ij * t_ij)`` form. It equals that form up to float32 rounding (a few ulp);
-    both are the GL 1.5 §3.8.8 eq. 3.23 weighting. Returns (4, m) float32 (a view of the
+    both are the GL 1.5 §3.8.8 eq. 3.23 weighting. Returns (k, m) float32 (a view of the
     gathered block)."""
     i0, i1, a, oi0, oi1 = fns[0][1](s, w)
     j0, j1, b, oj0, oj1 = fns[1][1](t, h)
     m = s.size
+    k = plane.shape[0]
     idx = np.empty((4, m), np.intp)
     np.multiply(j0, w, out=idx[0])
     np.add(idx[0], i1, out=idx[1])
@@ -205,7 +208,7 @@ def _bilinear_2d(plane, h, w, s, t, fns, border):
     np.multiply(j1, w, out=idx[2])
     np.add(idx[2], i1, out=idx[3])
     idx[2] += i0
-    tex = np.take(plane, idx.reshape(-1), axis=1).reshape(4, 4, m)   # channel, corner, m
+    tex = np.take(plane, idx.reshape(-1), axis=1).reshape(k, 4, m)   # channel, corner, m
     if oi0 is not None or oj0 is not None:
         for c, outs in enumerate(((oi0, oj0), (oi1, oj0), (oi0, oj1), (oi1, oj1))):
             _apply_border(tex[:, c], outs, border)
@@ -228,7 +231,8 @@ def _bilinear_2d(plane, h, w, s, t, fns, border):
 def _trilinear_3d(plane, d, h, w, s, t, r, fns, border):
     """Trilinear filter of one 3D float32 level (GL 1.2 TEXTURE_3D, GL 1.5 §3.8.8
     eq. 3.24): the 8 footprint texels in one ``np.take`` and three rounds of in-place
-    lerps (i, then j, then k), like :func:`_bilinear_2d`. Returns (4, m) float32."""
+    lerps (i, then j, then k), like :func:`_bilinear_2d`. plane: (k, d*h*w).
+    Returns (k, m) float32."""
     i0, i1, a, oi0, oi1 = fns[0][1](s, w)
     j0, j1, b, oj0, oj1 = fns[1][1](t, h)
     k0, k1, c, ok0, ok1 = fns[2][1](r, d)
@@ -244,7 +248,7 @@ def _trilinear_3d(plane, d, h, w, s, t, r, fns, border):
             np.add(row, i1, out=idx[4 * n + 2 * q + 1])
             row += i0
             corners += [(oi0, oj, ok), (oi1, oj, ok)]
-    tex = np.take(plane, idx.reshape(-1), axis=1).reshape(4, 8, m)   # channel, corner, m
+    tex = np.take(plane, idx.reshape(-1), axis=1).reshape(plane.shape[0], 8, m)
     if any(o is not None for o in (oi0, oj0, ok0)):
         for n, outs in enumerate(corners):
             _apply_border(tex[:, n], outs, border)
@@ -265,23 +269,106 @@ def _trilinear_3d(plane, d, h, w, s, t, r, fns, border):
     return hi
 
 
-def _filter_level(level, s, t, r, linear, fns, border, is3d, collect=None):
+# ---------------------------------------------------------------- channel compaction
+#
+# Many textures repeat or fix channels (luminance is L, L, L, 1; an X8R8G8B8 map has
+# A = 1; a du/dv map is du, dv, 0, 1) and many programs read only some channels of a
+# unit (RGB only, or alpha only). Gather cost is per element (ecosystem notes §4.2), so
+# the fast paths fetch and filter only the distinct varying channels that are read and
+# expand the result to (4, m) afterwards. Filtering is per channel, so a channel equal
+# to another everywhere -- border included when the address mode can read the border --
+# filters to the same value, and a constant one to that constant: the expanded result is
+# bit-identical to filtering all four channels.
+
+def _border_reads(fns, is3d) -> bool:
+    axes = fns[:3] if is3d else fns[:2]
+    return any(f in (_ADDRESS["border"], _ADDRESS["clamp"]) for f in axes)
+
+
+def _compact(tex, level, border, channels):
+    """(rows (k, N) float32, chmap [4 entries: plane row int, constant float, or None
+    for a channel that is not read], border_rows (k,)) for a float32 ``level`` of
+    ``tex``. ``border`` is the (4,) border colour when the address modes can read it,
+    else None. ``channels``: 4 bools (read or not), or None for all. Cached on the
+    texture (levels are replaced, never written in place)."""
+    key = (id(level), None if border is None else border.tobytes(), channels)
+    hit = tex._derived.get(key)
+    if hit is not None and hit[0] is level:
+        return hit[1]
+    plane = level.reshape(4, -1)
+    bits = plane.view(np.uint32)
+    bb = None if border is None else border.view(np.uint32)
+    chmap = [None] * 4
+    src_rows = []                             # source channel of each plane row
+    for c in range(4):
+        if channels is not None and not channels[c]:
+            continue
+        row = bits[c]
+        if row.size and (row == row[0]).all() and (bb is None or bb[c] == row[0]):
+            chmap[c] = float(plane[c, 0])
+            continue
+        for k, sc in enumerate(src_rows):
+            if np.array_equal(row, bits[sc]) and (bb is None or bb[c] == bb[sc]):
+                chmap[c] = k
+                break
+        else:
+            chmap[c] = len(src_rows)
+            src_rows.append(c)
+    if src_rows == list(range(len(src_rows))):
+        rows = plane[:len(src_rows)]          # a leading run of channels: a view
+    else:
+        rows = np.ascontiguousarray(plane[src_rows])
+    brd = np.zeros(len(src_rows), _F32) if border is None else border[src_rows]
+    out = (rows, chmap, brd)
+    tex._derived[key] = (level, out)
+    return out
+
+
+def _expand(res, chmap, m):
+    """(4, m) float32 from filtered plane rows ``res`` (k, m) and a channel map; channels
+    that are not read hold 0. Returns ``res`` itself when the map is the identity."""
+    if chmap == [0, 1, 2, 3] and res.shape[0] == 4:
+        return res
+    out = np.empty((4, m), _F32)
+    for c, v in enumerate(chmap):
+        if v is None:
+            out[c] = 0.0
+        elif isinstance(v, float):
+            out[c] = v
+        else:
+            out[c] = res[v]
+    return out
+
+
+def _filter_level(level, s, t, r, linear, fns, border, is3d, collect=None, tex=None,
+                  channels=None):
     """Sample one planar level ``(4, d, h, w)`` at coordinates ``s, t, r`` (m,) with the
-    nearest or (bi/tri)linear filter. Returns (4, m) float32."""
+    nearest or (bi/tri)linear filter. Returns (4, m) float32. With ``tex`` (the level's
+    Texture) the float32 fast paths filter only the distinct varying channels that
+    ``channels`` (4 bools or None for all) says are read; unread channels hold 0."""
     _, d, h, w = level.shape
     plane = level.reshape(4, -1)
-    if collect is None and is3d and linear and plane.dtype == _F32:
-        return _trilinear_3d(plane, d, h, w, s, t, r, fns, border)
-    if collect is None and not is3d and plane.dtype == _F32:
-        if linear:
-            return _bilinear_2d(plane, h, w, s, t, fns, border)
-        i, oi = fns[0][0](s, w)
-        j, oj = fns[1][0](t, h)
-        j *= w
-        j += i
-        out = np.take(plane, j, axis=1)
-        _apply_border(out, (oi, oj), border)
-        return out
+    if collect is None and plane.dtype == _F32 and (linear or not is3d):
+        m = s.size
+        if tex is not None:
+            rows, chmap, brd = _compact(tex, level, border if _border_reads(fns, is3d) else None,
+                                        channels)
+        else:
+            rows, chmap, brd = plane, [0, 1, 2, 3], border
+        if rows.shape[0] == 0:
+            res = rows[:, :0]
+        elif is3d:
+            res = _trilinear_3d(rows, d, h, w, s, t, r, fns, brd)
+        elif linear:
+            res = _bilinear_2d(rows, h, w, s, t, fns, brd)
+        else:
+            i, oi = fns[0][0](s, w)
+            j, oj = fns[1][0](t, h)
+            j *= w
+            j += i
+            res = np.take(rows, j, axis=1)
+            _apply_border(res, (oi, oj), brd)
+        return _expand(res, chmap, m)
     if not linear:
         i, oi = fns[0][0](s, w)
         j, oj = fns[1][0](t, h)
@@ -367,20 +454,21 @@ def _levels_and_filters(unit, tex, derivs, api, is3d, n):
     return lam, la, lb, f, lin_a, min_lin
 
 
-def _blend_second_level(out, tex, s, t, r, la, lb, f, min_lin, fns, border, is3d, texels):
+def _blend_second_level(out, tex, s, t, r, la, lb, f, min_lin, fns, border, is3d, texels,
+                        channels=None):
     """Second mip level of LINEAR mip filtering, blended into ``out`` by frac(lambda)."""
     blend = np.nonzero((f > 0) & (lb != la))[0]
     if blend.size:
         for lv in np.unique(lb[blend]):
             sel = blend[lb[blend] == lv]
             val = _filter_level(tex.levels[int(lv)], s[sel], t[sel], r[sel], min_lin, fns,
-                                border, is3d, texels)
+                                border, is3d, texels, tex=tex, channels=channels)
             fw = f[sel][None, :]
             out[:, sel] = out[:, sel] * (_F32(1) - fw) + val * fw
     return out
 
 
-def _sample_texture(unit, tex, coords, derivs, api, collect=None):
+def _sample_texture(unit, tex, coords, derivs, api, collect=None, channels=None):
     n = coords.shape[1]
     is3d = unit.target == "3d" or tex.target == "3d"
     fns = [_ADDRESS.get(m, _ADDRESS["wrap"]) for m in tuple(unit.address) + ("wrap",) * 3][:3]
@@ -395,16 +483,16 @@ def _sample_texture(unit, tex, coords, derivs, api, collect=None):
         q = min(max(min(int(unit.max_level), last), 0), last)      # np.clip on scalars
         base = min(max(int(unit.base_level), 0), q)
         return _filter_level(tex.levels[base], s, t, r, unit.mag_filter == "linear", fns,
-                             border, is3d).astype(_F32, copy=False)
+                             border, is3d, tex=tex, channels=channels).astype(_F32, copy=False)
     lam, la, lb, f, lin_a, min_lin = _levels_and_filters(unit, tex, derivs, api, is3d, n)
     texels = [] if collect is not None else None
 
     if collect is None and n and la.min() == la.max() and lin_a.min() == lin_a.max():
         # One level and one filter for the whole batch (the common case): no key sort.
         out = _filter_level(tex.levels[int(la[0])], s, t, r, bool(lin_a[0]), fns, border,
-                            is3d).astype(_F32, copy=False)
+                            is3d, tex=tex, channels=channels).astype(_F32, copy=False)
         return _blend_second_level(out, tex, s, t, r, la, lb, f, min_lin, fns, border, is3d,
-                                   None)
+                                   None, channels)
     out = np.empty((4, n), _F32)
     key = la * 2 + lin_a.astype(np.int64)
     for kv in np.unique(key):
@@ -412,12 +500,13 @@ def _sample_texture(unit, tex, coords, derivs, api, collect=None):
         full = sel.size == n
         ss, tt, rr = (s, t, r) if full else (s[sel], t[sel], r[sel])
         val = _filter_level(tex.levels[int(kv) // 2], ss, tt, rr, bool(kv % 2), fns, border,
-                            is3d, texels)
+                            is3d, texels, tex=tex, channels=channels)
         if full:
             out[:] = val
         else:
             out[:, sel] = val
-    out = _blend_second_level(out, tex, s, t, r, la, lb, f, min_lin, fns, border, is3d, texels)
+    out = _blend_second_level(out, tex, s, t, r, la, lb, f, min_lin, fns, border, is3d, texels,
+                              channels)
     if collect is not None:
         collect["lod"] = 0.0 if lam is None else float(lam[0])
         collect["level"] = int(la[0]) if lb[0] == la[0] or f[0] == 0 else [int(la[0]), int(lb[0])]
@@ -430,7 +519,8 @@ def _sample_texture(unit, tex, coords, derivs, api, collect=None):
 
 
 def sample(unit, coords: np.ndarray, derivs: Optional[np.ndarray], *, api: str,
-           probe=None, probe_index: Optional[int] = None, unit_index: int = 0) -> np.ndarray:
+           probe=None, probe_index: Optional[int] = None, unit_index: int = 0,
+           channels: Optional[tuple] = None) -> np.ndarray:
     """Filtered texels of ``unit`` at ``coords``.
 
     coords: (3, n) final (s, t, r) texture coordinates (already projected).
@@ -441,6 +531,9 @@ def sample(unit, coords: np.ndarray, derivs: Optional[np.ndarray], *, api: str,
     reads (1, 1, 1, 1) (the DX7 documentation's missing-texture value).
     With ``probe`` and ``probe_index`` the sample of that fragment is recorded as a
     ``"texture"`` event (``lod`` is 0.0 when there are no derivatives).
+    channels: 4 bools, the channels the caller reads; the others may be skipped and then
+    hold 0 (the general path still fills them). None for all four; a probe always gets
+    all four.
     """
     coords = np.asarray(coords, _F32)
     n = coords.shape[1]
@@ -448,7 +541,9 @@ def sample(unit, coords: np.ndarray, derivs: Optional[np.ndarray], *, api: str,
     if tex is None or not tex.levels:
         out = np.ones((4, n), _F32)
     else:
-        out = _sample_texture(unit, tex, coords, derivs, api)
+        if probe is not None and probe_index is not None:
+            channels = None                   # the probe reports the whole texel
+        out = _sample_texture(unit, tex, coords, derivs, api, channels=channels)
     if probe is not None and probe_index is not None and 0 <= probe_index < n:
         info = {"lod": 0.0, "level": None, "filter": "none", "texels": []}
         if tex is not None and tex.levels:

@@ -65,6 +65,9 @@ class Texture:
     # GL texture-object parameters live with the object (glTexParameter); the GL device
     # stores them here and resolves them into a TextureUnit at draw time.
     params: dict = field(default_factory=dict)
+    # derived per-level data for the sampler (texture/sample.py ``_compact``), keyed by
+    # the level array's id and checked by identity: levels are replaced, never written
+    _derived: dict = field(default_factory=dict, repr=False, compare=False)
 
     @property
     def width(self) -> int:
