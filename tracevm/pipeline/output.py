@@ -155,7 +155,7 @@ def merge_layer(color: np.ndarray, depth: np.ndarray, pix, rgba: np.ndarray,
                          value=rgba[3, pj], passed=bool(ok[pj]))
         keep = ok
     if rs.depth_test:
-        stored = depth[pix] if dense else np.take(depth, pix)
+        stored = depth[pix] if dense else np.take(depth, pix, mode="wrap")
         ok = compare(rs.depth_func, z, stored)
         if pj is not None and (keep is None or keep[pj]):
             probe.record("depth_test", z=z[pj] if np.ndim(z) else z, stored=stored[pj],
@@ -189,7 +189,7 @@ def merge_layer(color: np.ndarray, depth: np.ndarray, pix, rgba: np.ndarray,
     if not any(mask):
         return
     if rs.blend:
-        dst = color[:, pix] if dense else np.take(color, pix, axis=1)
+        dst = color[:, pix] if dense else np.take(color, pix, axis=1, mode="wrap")
         out = blend(rgba, dst, rs, src_clamped=rgba_clamped)
         if pj is not None:
             probe.record("blend", src=rgba[:, pj], dst=dst[:, pj], src_factor=rs.src_blend,

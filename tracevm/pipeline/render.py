@@ -231,9 +231,9 @@ class _Draw:
                 # slot of the range was written, so its pixels are distinct: one layer).
                 # Reorder it into raster order (one int scatter + gathers) and merge with
                 # slices.
-                rgba = np.take(rgba, inv, axis=1)
+                rgba = np.take(rgba, inv, axis=1, mode="wrap")
                 if rs.depth_test and zvec:
-                    z = np.take(z, inv)
+                    z = np.take(z, inv, mode="wrap")
                 pj = None
                 if pf:
                     pj = (probe.y - y0) * W + probe.x - p0

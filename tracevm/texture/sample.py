@@ -4,7 +4,10 @@ Everything works on whole fragment batches: coordinates are ``(3, n)`` float32 p
 texture level is a planar ``(4, d, h, w)`` array, and every texel fetch is one ``np.take``
 on the flattened ``(k, d*h*w)`` rows of the level with integer indices computed once for
 all channels -- ``k <= 4`` being the distinct varying channels the program reads (see
-"channel compaction" below).
+"channel compaction" below). Every gather passes ``mode="wrap"``: the addressing modes
+already put each index in range, so wrapping never changes one, and numpy's wrap mode
+skips the per-index range check of the default ``"raise"`` (measured ~25 % faster per
+gather, here and in the pipeline's reorder and merge gathers).
 
 Conventions (shared by both APIs):
 
@@ -166,7 +169,7 @@ def _border_for(base_format: str, color, api: str) -> np.ndarray:
 
 def _fetch(plane, idx, outs, border):
     """Gather texels ``(4, m)`` at flat indices; entries flagged in ``outs`` read border."""
-    tex = np.take(plane, idx, axis=1)
+    tex = np.take(plane, idx, axis=1, mode="wrap")
     bad = None
     for o in outs:
         if o is not None:
@@ -208,7 +211,7 @@ def _bilinear_2d(plane, h, w, s, t, fns, border):
     np.multiply(j1, w, out=idx[2])
     np.add(idx[2], i1, out=idx[3])
     idx[2] += i0
-    tex = np.take(plane, idx.reshape(-1), axis=1).reshape(k, 4, m)   # channel, corner, m
+    tex = np.take(plane, idx.reshape(-1), axis=1, mode="wrap").reshape(k, 4, m)   # channel, corner, m
     if oi0 is not None or oj0 is not None:
         for c, outs in enumerate(((oi0, oj0), (oi1, oj0), (oi0, oj1), (oi1, oj1))):
             _apply_border(tex[:, c], outs, border)
@@ -248,7 +251,7 @@ def _trilinear_3d(plane, d, h, w, s, t, r, fns, border):
             np.add(row, i1, out=idx[4 * n + 2 * q + 1])
             row += i0
             corners += [(oi0, oj, ok), (oi1, oj, ok)]
-    tex = np.take(plane, idx.reshape(-1), axis=1).reshape(plane.shape[0], 8, m)
+    tex = np.take(plane, idx.reshape(-1), axis=1, mode="wrap").reshape(plane.shape[0], 8, m)
     if any(o is not None for o in (oi0, oj0, ok0)):
         for n, outs in enumerate(corners):
             _apply_border(tex[:, n], outs, border)
@@ -366,7 +369,7 @@ def _filter_level(level, s, t, r, linear, fns, border, is3d, collect=None, tex=N
             j, oj = fns[1][0](t, h)
             j *= w
             j += i
-            res = np.take(rows, j, axis=1)
+            res = np.take(rows, j, axis=1, mode="wrap")
             _apply_border(res, (oi, oj), brd)
         return _expand(res, chmap, m)
     if not linear:
