@@ -301,3 +301,42 @@ def test_texel_channels_of_programs():
     assert prog.texel_channels == {
         0: (Tr, Tr, Tr, F), 1: (F, F, F, Tr), 2: (Tr, Tr, Tr, F), 5: (Tr, Tr, Tr, F),
         3: (Tr, Tr, Tr, F), 6: (Tr, Tr, F, F), 4: (Tr, Tr, Tr, F), 7: (Tr, Tr, Tr, F)}
+
+
+@pytest.mark.parametrize("modes", [("wrap", "wrap"), ("clamp_to_edge", "clamp_to_edge"),
+                                   ("wrap", "clamp_to_edge"), ("clamp_to_edge", "wrap")])
+@pytest.mark.parametrize("size", [(8, 8), (5, 3), (1, 1), (16, 2)])
+def test_padded_bilinear_equals_the_general_path(modes, size):
+    # The padded-level fast path (wrap / clamp-to-edge) against _bilinear_2d on the
+    # unpadded level: the same texels and lerps, so the same bits -- for coordinates far
+    # outside [0, 1], on texel centres and edges, and for sizes that are not powers of two.
+    from tracevm.texture.sample import _ADDRESS, _bilinear_2d
+    w, h = size
+    rng = np.random.default_rng(w * 31 + h)
+    lv = rng.random((4, 1, h, w)).astype(np.float32)
+    tex = Texture(levels=[lv], base_format="rgba")
+    u = TextureUnit(texture=tex, mag_filter="linear", min_filter="linear",
+                    address=modes + ("wrap",))
+    s = np.concatenate([rng.random(200) * 9 - 4, (np.arange(-3, 3 * w) + 0.5) / w,
+                        np.arange(-2, 2 * w) / w]).astype(np.float32)
+    t = np.resize(np.concatenate([rng.random(200) * 9 - 4, (np.arange(-3, 3 * h) + 0.5) / h]),
+                  s.size).astype(np.float32)
+    c = np.stack([s, t, np.zeros_like(s)])
+    out = sample(u, c, None, api="d3d")
+    fns = [_ADDRESS[modes[0]], _ADDRESS[modes[1]]]
+    ref = _bilinear_2d(lv.reshape(4, -1), h, w, s, t, fns, np.zeros(4, np.float32))
+    np.testing.assert_array_equal(_bits(out), _bits(ref))
+
+
+def test_huge_coordinates_take_the_general_path():
+    # |u| beyond the int32-safe range (and NaN) falls back to the int64 addressing
+    from tracevm.texture.sample import _ADDRESS, _bilinear_2d
+    lv = np.random.default_rng(5).random((4, 1, 4, 4)).astype(np.float32)
+    u = TextureUnit(texture=Texture(levels=[lv], base_format="rgba"), mag_filter="linear",
+                    min_filter="linear", address=("wrap", "wrap", "wrap"))
+    s = np.array([3e8, -7e9, 0.3, np.nan], np.float32)
+    c = np.stack([s, np.full(4, 0.2, np.float32), np.zeros(4, np.float32)])
+    out = sample(u, c, None, api="gl")
+    ref = _bilinear_2d(lv.reshape(4, -1), 4, 4, s, c[1], [_ADDRESS["wrap"]] * 2,
+                       np.zeros(4, np.float32))
+    np.testing.assert_array_equal(_bits(out), _bits(ref))

@@ -143,6 +143,7 @@ _ADDRESS = {
     "border": (_border_nearest, _border_linear),
     "clamp": (_clamp_nearest, _clamp_linear),
 }
+_MODE_OF = {fn: name for name, fn in _ADDRESS.items()}
 
 
 def _border_for(base_format: str, color, api: str) -> np.ndarray:
@@ -343,6 +344,96 @@ def _expand(res, chmap, m):
     return out
 
 
+# ---------------------------------------------------------------- padded bilinear
+#
+# For REPEAT / WRAP and CLAMP_TO_EDGE / CLAMP the second texel of the footprint along an
+# axis is a function of the first one's position in a grid padded by one texel: wrap
+# appends a copy of texel 0 after the last texel (i1 = i0 + 1 wraps to it), clamp puts
+# a copy of the edge texel on both sides (floor(u) clamped to [-1, size - 1], shifted by
+# one). The padded level (cached with the compaction) therefore needs one index per
+# fragment -- the 4 corners are that index plus constant offsets -- and the same texels,
+# weights and lerps as :func:`_bilinear_2d`, so the result is bit-identical.
+
+_PAD_MODES = ("wrap", "clamp_to_edge")
+_INT32_SAFE = _F32(2.0 ** 30)      # |u| below this: floor(u) fits int32 with room to spare
+
+
+def _pad_index(mode: str, size: int) -> np.ndarray:
+    """Source texel of each position of a padded axis."""
+    if mode == "wrap":
+        return np.concatenate((np.arange(size), [0]))
+    return np.concatenate(([0], np.arange(size), [size - 1]))
+
+
+def _padded(tex, level, rows, channels, modes):
+    """``rows`` (k, h*w) of ``level`` laid out on the padded (h', w') grid of ``modes``
+    (per axis "wrap" or "clamp_to_edge"), cached on the texture. Returns (k, h'*w')."""
+    key = ("pad", id(level), channels, modes)
+    hit = tex._derived.get(key)
+    if hit is not None and hit[0] is level:
+        return hit[1]
+    _, _, h, w = level.shape
+    grid = rows.reshape(rows.shape[0], h, w)
+    out = np.ascontiguousarray(grid[:, _pad_index(modes[1], h)][:, :, _pad_index(modes[0], w)])
+    out = out.reshape(rows.shape[0], -1)
+    tex._derived[key] = (level, out)
+    return out
+
+
+def _padded_axis(x, size, mode):
+    """(first texel's position on the padded axis (m,) int, frac (m,) float32), or None
+    when a coordinate is too large (or not finite) for the int32 path; the general path
+    then handles the batch."""
+    u = np.multiply(x, _F32(size), dtype=_F32)
+    u -= _F32(0.5)
+    # NaN fails both comparisons too
+    if u.size and not (u.max() < _INT32_SAFE and u.min() > -_INT32_SAFE):
+        return None
+    fl = np.floor(u)
+    u -= fl
+    i0 = fl.astype(np.int32)
+    if mode == "wrap":
+        _mod(i0, size)
+    else:
+        np.maximum(i0, -1, out=i0)
+        np.minimum(i0, size - 1, out=i0)
+        i0 += 1
+    return i0, u
+
+
+def _bilinear_padded(prow, h, w, s, t, modes):
+    """:func:`_bilinear_2d` on a padded level ``prow`` (k, h'*w') (see above), or None
+    (coordinates out of the int32 range)."""
+    ia = _padded_axis(s, w, modes[0])
+    jb = _padded_axis(t, h, modes[1]) if ia is not None else None
+    if jb is None:
+        return None
+    i0, a = ia
+    j0, b = jb
+    wp = w + 1 if modes[0] == "wrap" else w + 2
+    j0 *= wp
+    j0 += i0
+    m = s.size
+    k = prow.shape[0]
+    idx = np.empty((4, m), np.intp)
+    idx[0] = j0
+    np.add(idx[0], 1, out=idx[1])
+    np.add(idx[0], wp, out=idx[2])
+    np.add(idx[0], wp + 1, out=idx[3])
+    tex = np.take(prow, idx.reshape(-1), axis=1, mode="wrap").reshape(k, 4, m)
+    t00, t01, t10, t11 = tex[:, 0], tex[:, 1], tex[:, 2], tex[:, 3]
+    t01 -= t00
+    t01 *= a
+    t01 += t00
+    t11 -= t10
+    t11 *= a
+    t11 += t10
+    t11 -= t01
+    t11 *= b
+    t11 += t01
+    return t11
+
+
 def _filter_level(level, s, t, r, linear, fns, border, is3d, collect=None, tex=None,
                   channels=None):
     """Sample one planar level ``(4, d, h, w)`` at coordinates ``s, t, r`` (m,) with the
@@ -363,7 +454,13 @@ def _filter_level(level, s, t, r, linear, fns, border, is3d, collect=None, tex=N
         elif is3d:
             res = _trilinear_3d(rows, d, h, w, s, t, r, fns, brd)
         elif linear:
-            res = _bilinear_2d(rows, h, w, s, t, fns, brd)
+            res = None
+            modes = (_MODE_OF.get(fns[0]), _MODE_OF.get(fns[1]))
+            if tex is not None and modes[0] in _PAD_MODES and modes[1] in _PAD_MODES:
+                prow = _padded(tex, level, rows, channels, modes)
+                res = _bilinear_padded(prow, h, w, s, t, modes)
+            if res is None:
+                res = _bilinear_2d(rows, h, w, s, t, fns, brd)
         else:
             i, oi = fns[0][0](s, w)
             j, oj = fns[1][0](t, h)
