@@ -142,6 +142,8 @@ class _Texels:
 
 
 def _src(operand, stage: Stage, ctx: _Texels, prev, primary, secondary, const, stage_tex):
+    """The plane an operand's source names; ``const`` and ``stage_tex`` are callables
+    (built or sampled on first use)."""
     s = operand.source
     if s is Source.PREVIOUS:
         return prev
@@ -154,7 +156,7 @@ def _src(operand, stage: Stage, ctx: _Texels, prev, primary, secondary, const, s
     if s is Source.TEXTURE_N:
         return ctx.color(operand.unit)
     if s is Source.CONSTANT:
-        return const
+        return const()
     if s is Source.ZERO:
         return np.zeros((4, 1), _F32)
     return np.ones((4, 1), _F32)  # Source.ONE
@@ -287,8 +289,8 @@ def evaluate(program: CombinerProgram, units: list, frags, *, api: str,
                              alpha_args=[], rgb=_at(prev[0:3], pidx, 3),
                              alpha=_at(prev[3], pidx, 1))
             continue
-        const = quant(np.clip(np.asarray(st.constant, _F32).reshape(4, 1), 0.0, 1.0))
         tex_holder: list = []
+        const_holder: list = []
 
         def stage_tex(st=st, holder=tex_holder):
             if not holder:
@@ -297,6 +299,14 @@ def evaluate(program: CombinerProgram, units: list, frags, *, api: str,
                     # D3DTOP_PREMODULATE of the previous stage (lower_d3d).
                     t = quant(t * ctx.color(st.texture_scale_unit))
                 holder.append(t)
+            return holder[0]
+
+        def const(st=st, holder=const_holder):
+            # built only when an operand reads it (a small array costs more to build than
+            # most stages cost to run on a band)
+            if not holder:
+                c = [[min(max(float(v), 0.0), 1.0)] for v in st.constant]
+                holder.append(quant(np.array(c, _F32)))
             return holder[0]
 
         def src(op):
