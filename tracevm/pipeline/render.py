@@ -22,8 +22,17 @@ from .vertex import clip_positions, screen_map, texcoords, vertex_colors
 
 #: batches at least this large whose pixels tile a contiguous range merge with slices
 DENSE_MIN = 1024
-_ZERO4 = np.zeros((4, 1), np.float32)
-_ZERO4.flags.writeable = False
+_ZERO4 = np.zeros((4, 0), np.float32)
+
+
+def _zeros4(n: int) -> np.ndarray:
+    """A read-only (4, n) float32 zero plane: a view of a cached, grown-on-demand buffer
+    (``np.broadcast_to`` costs ~20 us per call, more than many stages cost per band)."""
+    global _ZERO4
+    if _ZERO4.shape[1] < n:
+        _ZERO4 = np.zeros((4, max(n, 2 * _ZERO4.shape[1])), np.float32)
+        _ZERO4.flags.writeable = False
+    return _ZERO4[:, :n]
 
 
 def _evaluate(program, units, frags, api, precision, probe):
@@ -113,7 +122,7 @@ class _Draw:
             planes = ((primary, 0), (secondary, 4))
         else:
             # no stage sources it, no colour sum, no probe: never read (a zero view)
-            secondary = np.broadcast_to(_ZERO4, (4, n))
+            secondary = _zeros4(n)
             planes = ((primary, 0),)
         for plane, c0 in planes:
             for ch in range(4):
