@@ -11,7 +11,7 @@ Method (all vectorised; no Python loop per pixel or per fragment):
   rule in screen space): a sample exactly on an edge belongs to the triangle when the edge
   is a top edge (horizontal, interior below) or a left edge. Pixel (i, j) is sampled at
   (i + c, j + c), c = 0 for D3D and 0.5 for GL.
-* **Bands.** The screen is cut into bands of rows (about 16k pixels each, so the
+* **Bands.** The screen is cut into bands of rows (about 24k pixels each, so the
   temporaries of a band stay in L2). Triangles are binned to the bands their bounding
   box touches; inside a band the exact covered span of every (triangle, row) is
   computed from the edge functions at once (``_spans``), and the spans are enumerated
@@ -34,7 +34,10 @@ from dataclasses import dataclass
 import numpy as np
 
 SUB = 256.0            # sub-pixel steps per pixel
-BAND_PIXELS = 16384    # target pixels per band
+# Target pixels per band. Measured (bench/README.md, round 4): 16k-24k-pixel bands keep a
+# band's temporaries in the 2 MiB L2; since the sampler gathers only the channels it
+# needs, 24k beats 16k by 5-10 % (fewer per-band calls) and 32k starts to lose again.
+BAND_PIXELS = 24576
 CHUNK = 65536          # candidate pixels per batch inside a band
 # Mean fragments per triangle above which plane evaluation uses slices; measured: the
 # per-run Python loop only beats the np.repeat expansion for runs of thousands of fragments.
