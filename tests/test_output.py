@@ -100,3 +100,37 @@ def test_clear_rect():
     img = fb.to_rgba8()[..., 0]
     assert img.sum() == 255 * 6 and img[1:4, 1:3].min() == 255
     assert (fb.depth[1:, 1:3] == 0.5).all() and fb.depth[0, 0] == 1.0
+
+
+@pytest.mark.parametrize("blend_on", [False, True])
+@pytest.mark.parametrize("depth", [False, True])
+@pytest.mark.parametrize("alpha", [False, True])
+@pytest.mark.parametrize("cmask", [(True, True, True, True), (True, False, True, False)])
+@pytest.mark.parametrize("holes", [0.0, 0.05, 0.3])
+def test_dense_slice_merge_equals_the_scatter_merge(blend_on, depth, alpha, cmask, holes):
+    # A contiguous range merged as a slice -- fully covered, with a cover mask of holes,
+    # and with fragments failing the alpha/depth tests (masked writes or the fallback to
+    # indices, depending on how many survive) -- writes exactly what merging the same
+    # fragments by pixel index writes.
+    rng = np.random.default_rng(int(holes * 100) + 7 * blend_on + 3 * depth + alpha)
+    m = 600
+    lo, hi = 40, 540
+    L = hi - lo
+    cover = rng.random(L) >= holes
+    if not cover.any():
+        cover[0] = True
+    rgba = rng.random((4, L)).astype(np.float32)
+    z = rng.random(L).astype(np.float32)
+    rs = RasterState(blend=blend_on, src_blend="src_alpha", dst_blend="one_minus_src_alpha",
+                     depth_test=depth, depth_func="less", alpha_test=alpha, alpha_func="greater",
+                     alpha_ref=0.2, color_mask=cmask)
+    color0 = quantize8(rng.random((4, m)).astype(np.float32))
+    depth0 = rng.random(m).astype(np.float32)
+    a_col, a_dep = color0.copy(), depth0.copy()
+    merge_layer(a_col, a_dep, slice(lo, hi), rgba, z, rs, rgba_clamped=True,
+                cover=None if cover.all() else cover)
+    b_col, b_dep = color0.copy(), depth0.copy()
+    sel = np.flatnonzero(cover)
+    merge_layer(b_col, b_dep, sel + lo, rgba[:, sel].copy(), z[sel].copy(), rs, rgba_clamped=True)
+    np.testing.assert_array_equal(a_col, b_col)
+    np.testing.assert_array_equal(a_dep, b_dep)

@@ -134,7 +134,8 @@ def blend(src: np.ndarray, dst: np.ndarray, rs, src_clamped: bool = False) -> np
 
 
 def merge_layer(color: np.ndarray, depth: np.ndarray, pix, rgba: np.ndarray,
-                z, rs, probe=None, probe_j=None, rgba_clamped: bool = False) -> None:
+                z, rs, probe=None, probe_j=None, rgba_clamped: bool = False,
+                cover=None) -> None:
     """Output-merge one layer of fragments (distinct pixels) into a band.
 
     color: (4, m) float32 view, depth: (m,) float32 view, pix: (n,) int flat indices into
@@ -144,16 +145,21 @@ def merge_layer(color: np.ndarray, depth: np.ndarray, pix, rgba: np.ndarray,
     without the depth test). ``probe_j`` is the position of the probed
     pixel's fragment in this layer (or None). ``rgba_clamped``: the caller guarantees
     ``rgba`` in [0, 1] (the combiner clamps every stage result), so without blending the
-    clamp before the write is the identity and is skipped."""
+    clamp before the write is the identity and is skipped. ``cover``: with a slice, an (n,)
+    bool mask of the range slots that hold a fragment (None: all of them).
+
+    A dense range whose fragments mostly survive the tests (at least 7/8, ``cover``
+    included) stays a slice: every step runs on the whole range and the writes go through
+    the mask (``np.copyto(where=)``), cheaper than gathering and scattering the pixels."""
     dense = isinstance(pix, slice)
-    keep = None
+    keep = cover
     pj = probe_j
     if rs.alpha_test:
         ok = alpha_test(rs.alpha_func, rs.alpha_ref, rgba[3])
         if pj is not None:
             probe.record("alpha_test", ref=rs.alpha_ref, func=rs.alpha_func,
                          value=rgba[3, pj], passed=bool(ok[pj]))
-        keep = ok
+        keep = ok if keep is None else (keep & ok)
     if rs.depth_test:
         stored = depth[pix] if dense else np.take(depth, pix, mode="wrap")
         ok = compare(rs.depth_func, z, stored)
@@ -165,6 +171,10 @@ def merge_layer(color: np.ndarray, depth: np.ndarray, pix, rgba: np.ndarray,
     if keep is not None:
         if keep.all():
             keep = None
+        elif dense and np.count_nonzero(keep) * 8 >= keep.size * 7:
+            # masked dense (see the docstring): the slice stays
+            if pj is not None and not keep[pj]:
+                pj = None
         elif dense:
             pix = np.flatnonzero(keep) + pix.start
             dense = False
@@ -176,15 +186,19 @@ def merge_layer(color: np.ndarray, depth: np.ndarray, pix, rgba: np.ndarray,
             rgba = rgba[:, keep]
             if rs.depth_test and np.ndim(z):   # z is read only by the depth test and write
                 z = z[keep]
-        if keep is not None and pj is not None:
+        if keep is not None and not dense and pj is not None:
             pj = int(np.count_nonzero(keep[:pj])) if keep[pj] else None
         if not dense and pix.size == 0:
             return
+    masked = keep if dense else None
     if rs.depth_test and rs.depth_write:
         # Depth is written only by fragments that passed both tests, and only with the
         # test enabled (GL 1.5 §4.1.5: a disabled depth test does not update the buffer;
         # D3D ZENABLE=FALSE disables z-buffering entirely).
-        depth[pix] = z
+        if masked is not None:
+            np.copyto(depth[pix], z, where=masked)
+        else:
+            depth[pix] = z
     mask = tuple(bool(m) for m in rs.color_mask)
     if not any(mask):
         return
@@ -199,9 +213,17 @@ def merge_layer(color: np.ndarray, depth: np.ndarray, pix, rgba: np.ndarray,
     else:
         out = np.minimum(rgba, 1.0)
         np.maximum(out, 0.0, out=out)
-    if dense and all(mask):
+    if dense and all(mask) and masked is None:
         # a contiguous range, every channel written: round straight into the target
         quantize8(out, out=color[:, pix])
+    elif dense:
+        out = quantize8(out, out=None if out is rgba else out)
+        for ch in range(4):
+            if mask[ch]:
+                if masked is None:
+                    color[ch, pix] = out[ch]
+                else:
+                    np.copyto(color[ch, pix], out[ch], where=masked)
     else:
         # never round the caller's array in place
         out = quantize8(out, out=None if out is rgba else out)

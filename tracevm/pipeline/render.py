@@ -228,18 +228,23 @@ class _Draw:
                 z = np.clip(z, np.float32(0.0), np.float32(1.0))
         if pix.size >= DENSE_MIN:
             p0 = int(pix.min())
-            if int(pix.max()) - p0 + 1 == pix.size:
-                inv = np.full(pix.size, -1, np.int64)
+            L = int(pix.max()) - p0 + 1
+            inv = cover = None
+            if L * 7 <= pix.size * 8:
+                inv = np.full(L, -1, np.int64)
                 inv[pix - p0 if p0 else pix] = raster._arange(pix.size)
-                if inv.min() < 0:
-                    inv = None            # a pixel repeats: not a permutation
-            else:
-                inv = None
+                cover = inv >= 0
+                ncov = int(np.count_nonzero(cover))
+                if ncov != pix.size:
+                    inv = None            # a pixel repeats: not one layer
+                elif ncov == L:
+                    cover = None          # every slot written: a permutation of the range
+                else:
+                    np.maximum(inv, 0, out=inv)   # holes read fragment 0; masked out below
             if inv is not None:
-                # Dense: the batch is a permutation of a contiguous pixel range (every
-                # slot of the range was written, so its pixels are distinct: one layer).
-                # Reorder it into raster order (one int scatter + gathers) and merge with
-                # slices.
+                # Dense: the batch's pixels are distinct and fill a contiguous range (all
+                # of it, or at least 7/8 with ``cover`` marking the filled slots). Reorder
+                # it into raster order (one int scatter + gathers) and merge with slices.
                 rgba = np.take(rgba, inv, axis=1, mode="wrap")
                 if rs.depth_test and zvec:
                     z = np.take(z, inv, mode="wrap")
@@ -247,8 +252,8 @@ class _Draw:
                 if pf:
                     pj = (probe.y - y0) * W + probe.x - p0
                     probe.events.extend(stash.pop(pf[0], []))
-                merge_layer(color, depth, slice(p0, p0 + pix.size), rgba, z, rs, probe, pj,
-                            rgba_clamped=True)
+                merge_layer(color, depth, slice(p0, p0 + L), rgba, z, rs, probe, pj,
+                            rgba_clamped=True, cover=cover)
                 return
         lay = raster.layers(pix, color.shape[1])
         for sel in lay:
