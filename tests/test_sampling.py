@@ -340,3 +340,15 @@ def test_huge_coordinates_take_the_general_path():
     ref = _bilinear_2d(lv.reshape(4, -1), 4, 4, s, c[1], [_ADDRESS["wrap"]] * 2,
                        np.zeros(4, np.float32))
     np.testing.assert_array_equal(_bits(out), _bits(ref))
+
+
+def test_derived_cache_is_bounded():
+    # an animated border colour makes a new compaction key per value; the per-texture
+    # cache keeps only the most recent entries
+    tex = _texture_with_channel_patterns()
+    c = coords((-0.01, 0.5), (0.5, 0.5))
+    for k in range(200):
+        u = TextureUnit(texture=tex, mag_filter="linear", min_filter="linear",
+                        address=("border", "border", "wrap"), border_color=(k / 200, 0, 0, 1))
+        sample(u, c, None, api="gl")
+    assert len(tex._derived) <= 4 * len(tex.levels) + 4

@@ -284,6 +284,20 @@ def _trilinear_3d(plane, d, h, w, s, t, r, fns, border):
 # filters to the same value, and a constant one to that constant: the expanded result is
 # bit-identical to filtering all four channels.
 
+#: derived entries kept per texture level (oldest dropped first): room for a few
+#: channel sets and address modes of every level, while a trace that animates a border
+#: colour or cycles through programs cannot grow a texture's cache without bound
+_DERIVED_PER_LEVEL = 4
+
+
+def _derived_put(tex, key, level, value) -> None:
+    d = tex._derived
+    d[key] = (level, value)
+    cap = _DERIVED_PER_LEVEL * max(len(tex.levels), 1) + 4
+    while len(d) > cap:
+        del d[next(iter(d))]
+
+
 def _border_reads(fns, is3d) -> bool:
     axes = fns[:3] if is3d else fns[:2]
     return any(f in (_ADDRESS["border"], _ADDRESS["clamp"]) for f in axes)
@@ -324,7 +338,7 @@ def _compact(tex, level, border, channels):
         rows = np.ascontiguousarray(plane[src_rows])
     brd = np.zeros(len(src_rows), _F32) if border is None else border[src_rows]
     out = (rows, chmap, brd)
-    tex._derived[key] = (level, out)
+    _derived_put(tex, key, level, out)
     return out
 
 
@@ -376,7 +390,7 @@ def _padded(tex, level, rows, channels, modes):
     grid = rows.reshape(rows.shape[0], h, w)
     out = np.ascontiguousarray(grid[:, _pad_index(modes[1], h)][:, :, _pad_index(modes[0], w)])
     out = out.reshape(rows.shape[0], -1)
-    tex._derived[key] = (level, out)
+    _derived_put(tex, key, level, out)
     return out
 
 
