@@ -1,7 +1,8 @@
 """tracevm benchmark: ms/frame and peak memory of the numpy pipeline.
 
     python bench/bench.py [--quick] [--frames N] [--only TEXT] [--no-traces]
-                          [--traces DIR] [--size WxH] [--in-process] [--json FILE]
+                          [--traces DIR] [--size WxH] [--precision P] [--in-process]
+                          [--json FILE]
 
 Two kinds of scene, one table:
 
@@ -105,7 +106,7 @@ def scene_emboss(width=512, height=512, perspective=False):
 
         def frame():
             fb.clear(color=(0.5, 0.5, 0.5, 1.0), depth=1.0)
-            draw(fb, call)
+            draw(fb, call, precision=PRECISION)
             return fb
         return frame
     return factory
@@ -175,7 +176,7 @@ def scene_mesh(width=512, height=512, nx=250, ny=200):
 
         def frame():
             fb.clear(color=(0, 0, 0.2, 1), depth=1.0)
-            draw(fb, call)
+            draw(fb, call, precision=PRECISION)
             return fb
         return frame
     return factory
@@ -195,6 +196,9 @@ def builtin_scenes(quick: bool = False):
         ]
     return scenes
 
+
+#: combiner precision of every scene ("float32", the default, or "unorm8"; --precision)
+PRECISION = "float32"
 
 TRACE_TARGET = (25.0, None)       # every seed technique: <= 25 ms per frame at 512x512
 
@@ -263,7 +267,7 @@ def measure_trace(path: str, frames: int = 7, size=(512, 512)):
     def once():
         be = _timing_backend()
         t0 = time.perf_counter()
-        res = tv.run(trace, size=size, backend=be)
+        res = tv.run(trace, size=size, backend=be, precision=PRECISION)
         total = time.perf_counter() - t0
         nf = max(len(res.frames), 1)
         return be.busy * 1000.0 / nf, nf, be.draws, total * 1000.0
@@ -330,7 +334,7 @@ def run_scenes(scenes, frames: int = 7, out=sys.stdout, isolate: bool = True, qu
     for kind, name, arg, target in scenes:
         if isolate:
             cmd = [sys.executable, os.path.abspath(__file__), "--child", name, "--frames",
-                   str(frames), "--size", f"{size[0]}x{size[1]}"]
+                   str(frames), "--size", f"{size[0]}x{size[1]}", "--precision", PRECISION]
             if quick:
                 cmd.append("--quick")
             if traces_dir:
@@ -366,11 +370,15 @@ def main(argv=None):
                     help="directory of *.trace files to add (default: traces/)")
     ap.add_argument("--no-traces", action="store_true", help="built-in scenes only")
     ap.add_argument("--size", default="512x512", help="trace render size WxH (default 512x512)")
+    ap.add_argument("--precision", choices=("float32", "unorm8"), default="float32",
+                    help="combiner arithmetic of every scene (default float32)")
     ap.add_argument("--in-process", action="store_true",
                     help="run every scene in this process (RSS column is then cumulative)")
     ap.add_argument("--json", default=None, help="also write the rows to this JSON file")
     ap.add_argument("--child", default=None, help=argparse.SUPPRESS)
     a = ap.parse_args(argv)
+    global PRECISION
+    PRECISION = a.precision
     frames = a.frames if a.frames is not None else (3 if a.quick else 7)
     size = tuple(int(v) for v in a.size.lower().split("x"))
     scenes = all_scenes(a.quick, a.traces, not a.no_traces)

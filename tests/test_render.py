@@ -156,3 +156,19 @@ def test_dense_band_path_matches_scattered_path(monkeypatch):
         out.append((be.read(), be.framebuffer.depth.copy(), be.probe.events))
     assert np.array_equal(out[0][0], out[1][0]) and np.array_equal(out[0][1], out[1][1])
     assert out[0][2] == out[1][2] and out[0][2][-1]["kind"] == "write"
+
+
+def test_run_precision_reaches_a_backend_instance_and_gl_refuses_unorm8():
+    # api.run(precision=...) applies to a Backend instance too (it used to be ignored
+    # silently); None keeps the instance's own setting; the gl backend cannot honour
+    # unorm8, so asking for it is an error rather than a float32 picture.
+    import tracevm.api as tv
+    from tracevm.errors import TraceError
+    text = "tvRenderTarget(8, 8);\ntvPresent();\n"
+    be = NumpyBackend()
+    tv.run(tv.loads(text), backend=be, precision="unorm8")
+    assert be.precision == "unorm8"
+    tv.run(tv.loads(text), backend=be)
+    assert be.precision == "unorm8"
+    with pytest.raises(TraceError, match="unorm8"):
+        tv.run(tv.loads(text), backend="gl", precision="unorm8")

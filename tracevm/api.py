@@ -97,20 +97,23 @@ def make_backend(name: str = "numpy", *, precision: str = "float32", gl_platform
 
 
 def run(trace: Union[Trace, str, Path], *, size: Optional[tuple] = None, backend="numpy",
-        precision: str = "float32", strict: bool = False, limits: Optional[Limits] = None,
+        precision: Optional[str] = None, strict: bool = False, limits: Optional[Limits] = None,
         observer=None, probe=None, gl_platform: str = "auto", gl_driver: Optional[str] = None) -> RunResult:
     """Execute a trace and return its frames.
 
     trace: a :class:`Trace`, or a path to a trace file.
     size: (width, height) -- replaces the trace's tvRenderTarget (default 256x256).
     backend: "numpy", "gl", or a Backend instance.
-    precision: "float32" (default) or "unorm8" (8-bit fixed-point combiners).
+    precision: "float32" or "unorm8" (8-bit fixed-point combiners); None keeps a Backend
+        instance's own setting and means float32 for a named backend. unorm8 is a numpy
+        backend mode: the gl backend computes at its driver's precision, so asking it for
+        unorm8 is an error rather than a silent float result.
     observer: optional object with on_call/on_draw/on_frame methods (see the tools).
     probe: optional :class:`tracevm.pipeline.probe.PixelProbe` (numpy backend).
     """
     if not isinstance(trace, Trace):
         trace = load(trace)
-    if precision not in ("float32", "unorm8"):
+    if precision not in (None, "float32", "unorm8"):
         raise error(f"unknown precision '{precision}' (use float32 or unorm8)")
     limits = limits or Limits()
     diags, api = check_program(trace.program)
@@ -122,8 +125,20 @@ def run(trace: Union[Trace, str, Path], *, size: Optional[tuple] = None, backend
         if w <= 0 or h <= 0 or max(w, h) > limits.max_target_size:
             raise error(f"--size {w}x{h} is outside 1..{limits.max_target_size} "
                         f"(raise the limit with --max-target-size)")
-    be = make_backend(backend, precision=precision, gl_platform=gl_platform,
-                      gl_driver=gl_driver) if isinstance(backend, str) else backend
+    if isinstance(backend, str):
+        if backend == "gl" and precision == "unorm8":
+            raise error("--precision unorm8 is a numpy-backend mode; the gl backend computes "
+                        "at its driver's precision")
+        be = make_backend(backend, precision=precision or "float32", gl_platform=gl_platform,
+                          gl_driver=gl_driver)
+    else:
+        be = backend
+        if precision is not None:
+            if hasattr(be, "precision"):
+                be.precision = precision
+            elif precision == "unorm8":
+                raise error(f"--precision unorm8 needs the numpy backend, not "
+                            f"{type(be).__name__}")
     if probe is not None:
         if not hasattr(be, "probe"):
             raise error("pixel probes need the numpy backend")

@@ -47,9 +47,19 @@ _ONE = _F32(1.0)
 
 
 def quantize_unorm8(x: np.ndarray) -> np.ndarray:
-    """Round a [0, 1] plane to k/255 (half up, see the module docstring). float32 out."""
-    x = np.clip(x, 0.0, 1.0)
-    return (np.floor(x * _F32(255.0) + _F32(0.501)) / _F32(255.0)).astype(_F32)
+    """Round a [0, 1] plane to k/255 (half up, see the module docstring). float32 out, a
+    new array (the input is never changed)."""
+    x = np.asarray(x)
+    if x.dtype != _F32:
+        x = np.clip(x, 0.0, 1.0)
+        return (np.floor(x * _F32(255.0) + _F32(0.501)) / _F32(255.0)).astype(_F32)
+    # the same float32 steps in place on the clamped copy: one array instead of five
+    out = _uclip(x, 0.0, 1.0)
+    out *= _F32(255.0)
+    out += _F32(0.501)
+    np.floor(out, out=out)
+    out /= _F32(255.0)
+    return out
 
 
 def _identity(x: np.ndarray) -> np.ndarray:
