@@ -190,6 +190,26 @@ def _apply_border(tex, outs, border):
         np.copyto(tex, border[:, None], where=bad[None, :])
 
 
+def _lerp_footprint(tex, a, b):
+    """In place on a gathered (k, 4, m) footprint block (corners (i0,j0), (i1,j0), (i0,j1),
+    (i1,j1)): two horizontal lerps by ``a`` and a vertical one by ``b``, ``p + (q - p) * f``
+    in float32. Returns the (k, m) result, a view of the block."""
+    t00, t01, t10, t11 = tex[:, 0], tex[:, 1], tex[:, 2], tex[:, 3]
+    # row j0: t00 + (t01 - t00) * a, into t01
+    t01 -= t00
+    t01 *= a
+    t01 += t00
+    # row j1: t10 + (t11 - t10) * a, into t11
+    t11 -= t10
+    t11 *= a
+    t11 += t10
+    # between the rows: top + (bottom - top) * b, into t11
+    t11 -= t01
+    t11 *= b
+    t11 += t01
+    return t11
+
+
 def _bilinear_2d(plane, h, w, s, t, fns, border):
     """Bilinear filter of one 2D float32 level, the fast form of :func:`_filter_level`.
 
@@ -216,20 +236,7 @@ def _bilinear_2d(plane, h, w, s, t, fns, border):
     if oi0 is not None or oj0 is not None:
         for c, outs in enumerate(((oi0, oj0), (oi1, oj0), (oi0, oj1), (oi1, oj1))):
             _apply_border(tex[:, c], outs, border)
-    t00, t01, t10, t11 = tex[:, 0], tex[:, 1], tex[:, 2], tex[:, 3]
-    # row j0: t00 + (t01 - t00) * a, into t01
-    t01 -= t00
-    t01 *= a
-    t01 += t00
-    # row j1: t10 + (t11 - t10) * a, into t11
-    t11 -= t10
-    t11 *= a
-    t11 += t10
-    # between the rows: top + (bottom - top) * b, into t11
-    t11 -= t01
-    t11 *= b
-    t11 += t01
-    return t11
+    return _lerp_footprint(tex, a, b)
 
 
 def _trilinear_3d(plane, d, h, w, s, t, r, fns, border):
@@ -360,8 +367,9 @@ def _expand(res, chmap, m):
 
 # ---------------------------------------------------------------- padded bilinear
 #
-# For REPEAT / WRAP and CLAMP_TO_EDGE / CLAMP the second texel of the footprint along an
-# axis is a function of the first one's position in a grid padded by one texel: wrap
+# For GL REPEAT / D3D WRAP and GL CLAMP_TO_EDGE / D3D CLAMP (not GL's CLAMP, which can blend
+# in the border) the second texel of the footprint along an axis is a function of the
+# first one's position in a grid padded by one texel: wrap
 # appends a copy of texel 0 after the last texel (i1 = i0 + 1 wraps to it), clamp puts
 # a copy of the edge texel on both sides (floor(u) clamped to [-1, size - 1], shifted by
 # one). The padded level (cached with the compaction) therefore needs one index per
@@ -435,17 +443,7 @@ def _bilinear_padded(prow, h, w, s, t, modes):
     np.add(idx[0], wp, out=idx[2])
     np.add(idx[0], wp + 1, out=idx[3])
     tex = np.take(prow, idx.reshape(-1), axis=1, mode="wrap").reshape(k, 4, m)
-    t00, t01, t10, t11 = tex[:, 0], tex[:, 1], tex[:, 2], tex[:, 3]
-    t01 -= t00
-    t01 *= a
-    t01 += t00
-    t11 -= t10
-    t11 *= a
-    t11 += t10
-    t11 -= t01
-    t11 *= b
-    t11 += t01
-    return t11
+    return _lerp_footprint(tex, a, b)
 
 
 def _filter_level(level, s, t, r, linear, fns, border, is3d, collect=None, tex=None,
