@@ -241,20 +241,29 @@ _DRAW_LINE = 1 + _BUMP.splitlines().index(next(ln for ln in _BUMP.splitlines() i
 
 
 @pytest.mark.parametrize("op", ["D3DTOP_BUMPENVMAP", "D3DTOP_BUMPENVMAPLUMINANCE"])
-def test_bumpenvmap_stops_with_stage_and_extension(gl, op):
-    """A bump stage on the gl backend stops at the draw's line with an error naming the
-    stage and GL_ATI_envmap_bumpmap (Mesa dropped that extension; GL_BACKEND.md)."""
+def test_bumpenvmap_runs_as_a_fragment_program_and_agrees(gl, op):
+    """Mesa has no ATI_envmap_bumpmap; the gl backend runs a program with bump stages as
+    an ARB fragment program (gl_fragprog.py) and the driver's picture matches the
+    reference. Without ARB_fragment_program the run stops at the draw's line with an
+    error naming the stage and the extension (GL_BACKEND.md)."""
     import tracevm.api as tv
     from tracevm.errors import TraceError
-    if "GL_ATI_envmap_bumpmap" in gl.extensions:
-        pytest.skip("this driver has GL_ATI_envmap_bumpmap (the gl backend still refuses, "
-                    "with 'not implemented')")
+    from tracevm.backends.gl_backend import GLBackend
     trace = tv.loads(_BUMP % {"op": op}, name="bump.trace")
     ref = tv.run(trace, backend="numpy")   # the reference runs it
     assert ref.image.shape == (8, 8, 4) and not ref.warnings
     assert len({tuple(p) for p in ref.image.reshape(-1, 4)}) > 1   # the bump offsets show
-    with pytest.raises(TraceError) as exc:
-        tv.run(trace, backend="gl", gl_driver=DRIVER)
+    if "GL_ATI_envmap_bumpmap" not in gl.extensions:
+        got = tv.run(trace, backend="gl", gl_driver=DRIVER)
+        d = np.abs(ref.image.astype(int) - got.image.astype(int))
+        assert d.max() <= TOL, d.max()
+    old = GLBackend(driver=DRIVER)
+    old.extensions = set(old.extensions) - {"GL_ARB_fragment_program", "GL_ATI_envmap_bumpmap"}
+    try:
+        with pytest.raises(TraceError) as exc:
+            tv.run(trace, backend=old)
+    finally:
+        old.close()
     msg = str(exc.value)
     head = msg.splitlines()[0]
     assert head.startswith(f"bump.trace:{_DRAW_LINE}:"), msg
@@ -275,3 +284,34 @@ def test_specular_argument_stops_with_stage(gl):
         tv.run(trace, backend="gl", gl_driver=DRIVER)
     head = str(exc.value).splitlines()[0]
     assert head.startswith(f"spec.trace:{_DRAW_LINE + 1}:") and "D3D stage 2: D3DTA_SPECULAR" in head, head
+
+
+class _FragmentProgramBackend(GLBackend):
+    """The gl backend with every draw on its ARB fragment-program path (the one bump
+    stages take), so the whole sweep checks that path's translation of every op."""
+
+    def _needs_fragment_program(self, call):
+        return True
+
+
+def test_sweep_through_the_fragment_program_path(sweep):
+    """gl_fragprog.py writes the *whole* combiner program when a draw has bump stages; run
+    the > 300-setup sweep through it (not only the bump traces) and hold it to the same
+    tolerance as the texture-environment path."""
+    import tracevm.api as tv
+    fp = _FragmentProgramBackend(driver=DRIVER)
+    try:
+        if "GL_ARB_fragment_program" not in fp.extensions:
+            pytest.skip("this driver has no GL_ARB_fragment_program")
+        trace = tv.loads(ds.trace_text(sweep), name="d3d_sweep.trace")
+        a = tv.run(trace, backend="numpy")
+        b = tv.run(trace, backend=fp)
+    finally:
+        fp.close()
+    assert fp.fragment_program_draws > 0, "the fragment-program path did not run"
+    bad = []
+    for i, st in enumerate(sweep):
+        ca, cb = _cell(a.image, i)[0].astype(int), _cell(b.image, i)[0].astype(int)
+        if np.abs(ca - cb).max() > TOL:
+            bad.append((i, st.label, tuple(ca), tuple(cb), _describe(st)))
+    assert not bad, f"{len(bad)} of {len(sweep)} setups disagree on the fragment-program path: {bad[:6]}"

@@ -304,15 +304,22 @@ def test_d3d_two_stages_and_untextured_stage(gl):
 def test_d3d_unsupported_setups_fail_with_stage_and_feature(gl):
     v = verts(QUAD, tex={0: QUAD_UV})
     bump = Stage(0, op(Op.REPLACE, PREV), op(Op.REPLACE, PREVA), kind="bump", bump=Bump(1))
-    with pytest.raises(TraceError) as ei:
-        gl.draw(d3d_call(v, CombinerProgram((bump,)), textures={0: tex2d(np.ones((1, 1, 4)))}))
+    # bump stages need ATI_envmap_bumpmap or, in its place, ARB_fragment_program
+    saved = gl.extensions
+    gl.extensions = set(saved) - {"GL_ARB_fragment_program", "GL_ATI_envmap_bumpmap"}
+    try:
+        with pytest.raises(TraceError) as ei:
+            gl.draw(d3d_call(v, CombinerProgram((bump,)), textures={0: tex2d(np.ones((1, 1, 4)))}))
+    finally:
+        gl.extensions = saved
     msg = str(ei.value)
     assert "D3D stage 0" in msg and "GL_ATI_envmap_bumpmap" in msg and "t.trace:3:1" in msg
     spec = Stage(None, op(Op.MODULATE, P, Operand(Source.SECONDARY)), op(Op.REPLACE, PA))
     pre = Stage(None, op(Op.REPLACE, P), op(Op.REPLACE, PA))
     with pytest.raises(TraceError, match=r"D3D stage 1: D3DTA_SPECULAR"):
         gl.draw(d3d_call(v, CombinerProgram((pre, spec))))
-    # a DUDV texture cannot be uploaded without ATI_envmap_bumpmap
+    # a DUDV texture read by the texture environment (no bump stage) needs
+    # ATI_envmap_bumpmap for its (0, 0, 0, 1) colour
     dudv = Texture(levels=[np.zeros((4, 1, 1, 1), np.float32)], base_format="dudv", format="V8U8")
     with pytest.raises(TraceError, match="GL_ATI_envmap_bumpmap"):
         gl.draw(d3d_call(v, CombinerProgram((Stage(0, op(Op.REPLACE, T), op(Op.REPLACE, TA)),)),

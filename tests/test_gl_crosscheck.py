@@ -115,6 +115,37 @@ def test_sweep_trace_both_backends(gl, sweep):
     assert rep.passed and max(rep.max_diff) <= SWEEP_TOL
 
 
+def test_sweep_through_the_fragment_program_path(gl, sweep):
+    """The GL sweep (every legacy mode x base format, COMBINE / dot3 / crossbar / combine3
+    / combine4) with every draw on the gl backend's ARB fragment-program path -- the path
+    bump stages take, where lower_gl's canonical program becomes the program text
+    (gl_fragprog.py) -- against numpy, at the sweep tolerance."""
+    from tracevm.backends.numpy_backend import NumpyBackend
+
+    class FP(GLBackend):
+        def _needs_fragment_program(self, call):
+            return True
+
+    fp = FP(driver=DRIVER)
+    try:
+        if "GL_ARB_fragment_program" not in fp.extensions:
+            pytest.skip("this driver has no GL_ARB_fragment_program")
+        w, h, calls = cs.drawcalls(sweep)
+        images = []
+        for be in (NumpyBackend(), fp):
+            be.resize(w, h)
+            be.clear((0, 0, 0, 0), 1.0)
+            for c in calls:
+                be.draw(c)
+            images.append(be.read())
+        assert fp.fragment_program_draws > 0, "the fragment-program path did not run"
+    finally:
+        fp.close()
+    _check_cells_drawn(images[1], sweep)
+    bad = _cell_report(images[0], images[1], sweep, SWEEP_TOL)
+    assert not bad, f"{len(bad)} setups disagree on the fragment-program path: {bad[:8]}"
+
+
 @pytest.mark.xfail(strict=True, reason=(
     "known disagreement: a crossbar source naming a *disabled* unit. ARB_texture_env_crossbar "
     "makes the referencing unit pass its input through (numpy, lower_gl); Mesa 22 reads the "

@@ -31,6 +31,7 @@ from ..errors import error
 from ..pipeline.drawcall import DrawCall
 from .base import Backend
 from .gl_context import GLContext, GLUnavailable, choose_platform
+from .gl_fragprog import ENUMS as FP_ENUMS, build as build_fragment_program
 from .gl_lower import GL as ENUM, GLLowerError, UnitEnv, lower_program
 
 MAX_UNITS = 8
@@ -156,6 +157,9 @@ class GLBackend(Backend):
         self._fbo = self._color_rb = self._depth_rb = None
         self._textures: dict = {}
         self._env_cache = [dict() for _ in range(self.units)]
+        self._programs: dict = {}      # ARB fragment program text -> program name
+        self._fp_on = False
+        self.fragment_program_draws = 0   # draws that ran on the fragment-program path
         self._keep = []
         GL = self.GL
         self._samplers = [int(s) for s in np.atleast_1d(GL.glGenSamplers(self.units))]
@@ -172,7 +176,7 @@ class GLBackend(Backend):
 
     # ------------------------------------------------------------ helpers
     def _e(self, name: str) -> int:
-        v = ENUM.get(name)
+        v = ENUM.get(name, FP_ENUMS.get(name))
         if v is None:
             v = getattr(self.GL, name)
         return int(v)
@@ -314,6 +318,10 @@ class GLBackend(Backend):
             GL = self.GL
             names = [e.name for e in self._textures.values()] + [self._dummy]
             GL.glDeleteTextures(len(names), names)
+            if self._programs:
+                from OpenGL.GL.ARB import vertex_program as ARB
+                progs = list(self._programs.values())
+                ARB.glDeleteProgramsARB(len(progs), progs)
             GL.glDeleteSamplers(len(self._samplers), self._samplers)
             if self._fbo is not None:
                 GL.glBindFramebuffer(GL.GL_FRAMEBUFFER, 0)
@@ -321,6 +329,7 @@ class GLBackend(Backend):
                 GL.glDeleteRenderbuffers(2, [self._color_rb, self._depth_rb])
         finally:
             self._textures.clear()
+            self._programs.clear()
             self._ctx.close()
 
     def __del__(self):  # pragma: no cover - best effort
@@ -617,8 +626,80 @@ class GLBackend(Backend):
         return (np.ascontiguousarray(diffuse), np.ascontiguousarray(specular[:, :3]))
 
     # -- textures and texture environments
+    def _needs_fragment_program(self, call: DrawCall) -> bool:
+        """Bump stages on a driver without ATI_envmap_bumpmap: the whole combiner program
+        runs as an ARB fragment program (:mod:`.gl_fragprog`)."""
+        return (any(st.kind == "bump" for st in call.program.stages)
+                and "GL_ATI_envmap_bumpmap" not in self.extensions
+                and "GL_ARB_fragment_program" in self.extensions
+                and "GL_ARB_texture_float" in self.extensions)
+
+    def _fragment_program_units(self, call: DrawCall) -> None:
+        GL = self.GL
+
+        def unit(u):
+            return call.units[u] if 0 <= u < len(call.units) else None
+
+        def target(u):
+            tu = unit(u)
+            tex = tu.texture if tu is not None else None
+            return "3D" if tex is not None and (tex.target == "3d" or tu.target == "3d") else "2D"
+
+        def is_bump(u):
+            tu = unit(u)
+            return tu is not None and tu.texture is not None and tu.texture.is_bump
+
+        fp = build_fragment_program(call.program, call.api, target, is_bump)
+        if max(fp.units, default=-1) >= self.units:
+            self._fail(f"the program samples unit {max(fp.units)} but the driver has "
+                       f"{self.units} texture units", call)
+        for k in range(self.units):
+            GL.glActiveTexture(GL.GL_TEXTURE0 + k)
+            GL.glDisable(GL.GL_TEXTURE_2D)          # a fragment program ignores the enables
+            GL.glDisable(GL.GL_TEXTURE_3D)
+            if k not in fp.units:
+                continue
+            tu = unit(k)
+            tex = tu.texture if tu is not None else None
+            if tex is None:
+                GL.glBindTexture(GL.GL_TEXTURE_2D, self._dummy)
+                GL.glBindSampler(k, 0)
+            else:
+                gl_target = GL.GL_TEXTURE_3D if fp.units[k] == "3D" else GL.GL_TEXTURE_2D
+                self._bind_texture(k, tex, tu, gl_target, call, f"unit {k}", allow_float=True)
+        GL.glActiveTexture(GL.GL_TEXTURE0)
+        from OpenGL.GL.ARB import vertex_program as ARB   # the program entry points
+        FP = self._e("GL_FRAGMENT_PROGRAM_ARB")
+        name = self._programs.get(fp.text)
+        if name is None:
+            name = int(ARB.glGenProgramsARB(1))
+            ARB.glBindProgramARB(FP, name)
+            text = fp.text.encode("ascii")
+            ARB.glProgramStringARB(FP, self._e("GL_PROGRAM_FORMAT_ASCII_ARB"), len(text), text)
+            pos = int(GL.glGetIntegerv(self._e("GL_PROGRAM_ERROR_POSITION_ARB")))
+            if pos != -1:
+                msg = GL.glGetString(self._e("GL_PROGRAM_ERROR_STRING_ARB"))
+                msg = msg.decode(errors="replace") if isinstance(msg, bytes) else str(msg)
+                GL.glGetError()
+                self._fail(f"the driver rejected the bump-mapping fragment program at "
+                           f"character {pos}: {msg}", call)
+            self._programs[fp.text] = name
+        ARB.glBindProgramARB(FP, name)
+        for i, vals in enumerate(fp.locals):
+            ARB.glProgramLocalParameter4fARB(FP, i, *vals)
+        GL.glEnable(FP)
+        self._fp_on = True
+        self.fragment_program_draws += 1
+        self._check("fragment program setup", call)
+
     def _units(self, call: DrawCall) -> None:
         GL = self.GL
+        if self._needs_fragment_program(call):
+            self._fragment_program_units(call)
+            return
+        if self._fp_on:
+            GL.glDisable(self._e("GL_FRAGMENT_PROGRAM_ARB"))
+            self._fp_on = False
         plan = {}   # GL unit -> (texture or None, target, TextureUnit, env params or raw texenv dict)
         if call.api == "d3d" or not call.raw_state.get("units"):
             def has_tex(u):
@@ -711,11 +792,29 @@ class GLBackend(Backend):
             self._fail(f"GL unit {k}: the driver rejected the texture environment (GL error "
                        f"0x{int(err):04X}; an extension this driver lacks?)", call)
 
+    def _upload_float(self, tex, gl_target) -> _TexEntry:
+        """A du/dv texture as RGBA32F (ARB_texture_float): the signed channels exactly, so
+        the driver filters the values the reference filters."""
+        GL = self.GL
+        name = int(GL.glGenTextures(1))
+        GL.glBindTexture(gl_target, name)
+        for lvl, level in enumerate(tex.levels):
+            data = np.ascontiguousarray(np.moveaxis(level, 0, -1), np.float32)
+            _, d, h, w = level.shape
+            if gl_target == GL.GL_TEXTURE_3D:
+                GL.glTexImage3D(gl_target, lvl, self._e("GL_RGBA32F"), w, h, d, 0, GL.GL_RGBA,
+                                GL.GL_FLOAT, data)
+            else:
+                GL.glTexImage2D(gl_target, lvl, self._e("GL_RGBA32F"), w, h, 0, GL.GL_RGBA,
+                                GL.GL_FLOAT, data[0])
+        return _TexEntry(tex, name, gl_target)
+
     def _upload(self, tex, gl_target, call, origin) -> _TexEntry:
         GL = self.GL
         if tex.base_format not in _TEXFMT:
-            self._fail(f"{origin}: {tex.base_format} textures ({tex.format or tex.name}) need "
-                       "GL_ATI_envmap_bumpmap, which this OpenGL driver lacks", call)
+            entry = self._upload_float(tex, gl_target)
+            self._remember(tex, entry)
+            return entry
         internal, fmt, chans = _TEXFMT[tex.base_format]
         # Texels that are not k/255 (D3D's 5- and 6-bit channels, k/31 and k/63) would be
         # rounded by an 8-bit texture: upload those at 16 bits, within 1e-5 of the exact value.
@@ -736,14 +835,22 @@ class GLBackend(Backend):
                 GL.glTexImage2D(gl_target, lvl, self._e(internal), w, h, 0, self._e(fmt),
                                 gl_type, data[0])
         entry = _TexEntry(tex, name, gl_target)
-        if len(self._textures) >= 512:   # bound the cache: drop the oldest upload
-            old_key = next(iter(self._textures))
-            GL.glDeleteTextures(1, [self._textures.pop(old_key).name])
-        self._textures[id(tex)] = entry
+        self._remember(tex, entry)
         return entry
 
-    def _bind_texture(self, k, tex, tu, gl_target, call, origin) -> None:
+    def _remember(self, tex, entry) -> None:
+        if len(self._textures) >= 512:   # bound the cache: drop the oldest upload
+            old_key = next(iter(self._textures))
+            self.GL.glDeleteTextures(1, [self._textures.pop(old_key).name])
+        self._textures[id(tex)] = entry
+
+    def _bind_texture(self, k, tex, tu, gl_target, call, origin, allow_float=False) -> None:
         GL = self.GL
+        if tex.base_format not in _TEXFMT and not allow_float:
+            # A du/dv texture on the texture-environment path: only BUMP_ENVMAP_ATI reads
+            # one (GL reads it as (0, 0, 0, 1) otherwise, which a float texture would not)
+            self._fail(f"{origin}: {tex.base_format} textures ({tex.format or tex.name}) need "
+                       "GL_ATI_envmap_bumpmap, which this OpenGL driver lacks", call)
         entry = self._textures.get(id(tex))
         if entry is not None and (entry.texture is not tex or entry.target != gl_target or
                                   len(entry.levels) != len(tex.levels) or
