@@ -3,8 +3,10 @@
 * A glean-style sweep (tests/combine_sweep.py: every combine function, source, operand and
   scale, the legacy modes on every base format, combine4, random multi-unit chains with
   crossbar; > 500 setups) on both backends, as DrawCalls and as a trace.
-* Every trace under traces/ on both backends (D3D traces the driver cannot express --
-  bump mapping without ATI_envmap_bumpmap -- are skipped with the reason).
+* The same sweep with every draw forced onto the gl backend's ARB fragment-program path
+  (gl_fragprog.py, the path bump stages take on Mesa, which has no ATI_envmap_bumpmap).
+* Every trace under traces/ on both backends, the bump-mapping ones included (a trace a
+  driver cannot express is skipped with the reason).
 
 Driver and tolerance. The sweep runs on Mesa's softpipe (GALLIUM_DRIVER=softpipe): its
 texture environment is a float32 fragment shader (Mesa's ff_fragment_shader keeps float
