@@ -270,9 +270,11 @@ def test_bumpenvmap_runs_as_a_fragment_program_and_agrees(gl, op):
     assert "D3D stage 1: BUMPENVMAP needs GL_ATI_envmap_bumpmap, which this OpenGL driver lacks" in head, msg
 
 
-def test_specular_argument_stops_with_stage(gl):
+def test_specular_argument_runs_as_a_fragment_program(gl):
     """D3DTA_SPECULAR as an argument has no texture-environment source (Wine state.c): the
-    gl backend names the stage instead of drawing something else."""
+    gl backend runs such a program as an ARB fragment program and agrees with the
+    reference; without ARB_fragment_program it names the stage instead of drawing
+    something else."""
     import tracevm.api as tv
     from tracevm.errors import TraceError
     text = (_BUMP % {"op": "D3DTOP_MODULATE"}).replace(
@@ -280,8 +282,17 @@ def test_specular_argument_stops_with_stage(gl):
         "pd3dDevice->SetTexture(2, env);\n"
         "pd3dDevice->SetTextureStageState(2, D3DTSS_COLORARG1, D3DTA_SPECULAR | D3DTA_COMPLEMENT);")
     trace = tv.loads(text, name="spec.trace")
-    with pytest.raises(TraceError) as exc:
-        tv.run(trace, backend="gl", gl_driver=DRIVER)
+    ref = tv.run(trace, backend="numpy")
+    if "GL_ARB_fragment_program" in gl.extensions:
+        got = tv.run(trace, backend="gl", gl_driver=DRIVER)
+        assert np.abs(ref.image.astype(int) - got.image.astype(int)).max() <= TOL
+    old = GLBackend(driver=DRIVER)
+    old.extensions = set(old.extensions) - {"GL_ARB_fragment_program"}
+    try:
+        with pytest.raises(TraceError) as exc:
+            tv.run(trace, backend=old)
+    finally:
+        old.close()
     head = str(exc.value).splitlines()[0]
     assert head.startswith(f"spec.trace:{_DRAW_LINE + 1}:") and "D3D stage 2: D3DTA_SPECULAR" in head, head
 

@@ -301,29 +301,59 @@ def test_d3d_two_stages_and_untextured_stage(gl):
     near(img[4, 4], (*(s0 * np.array((0.5, 1.0, 0.25))), prim[3] * k[3]))
 
 
-def test_d3d_unsupported_setups_fail_with_stage_and_feature(gl):
-    v = verts(QUAD, tex={0: QUAD_UV})
+def _unsupported_setups():
+    """D3D programs GL's texture environment cannot express (gl_lower raises)."""
     bump = Stage(0, op(Op.REPLACE, PREV), op(Op.REPLACE, PREVA), kind="bump", bump=Bump(1))
-    # bump stages need ATI_envmap_bumpmap or, in its place, ARB_fragment_program
+    spec = Stage(None, op(Op.MODULATE, P, Operand(Source.SECONDARY)), op(Op.REPLACE, PA))
+    pre = Stage(None, op(Op.REPLACE, P), op(Op.REPLACE, PA))
+    dot_alpha = Stage(0, op(Op.REPLACE, P), op(Op.DOT3, T, P))
+    # D3DTOP_PREMODULATE on stage 0: stage 1's texel is scaled by unit 0's
+    premod0 = Stage(0, op(Op.REPLACE, T), op(Op.REPLACE, TA), premodulate=True)
+    premod1 = Stage(1, op(Op.MODULATE, T, P), op(Op.MODULATE, TA, PA), texture_scale_unit=0)
+    white = {0: tex2d(np.ones((1, 1, 4)))}
+    grey = {0: tex2d(np.array([[(0.25, 0.75, 0.5, 0.6)]]))}
+    two = {0: tex2d(np.array([[(0.25, 0.75, 0.5, 0.6)]])), 1: tex2d(np.array([[(0.8, 0.4, 1.0, 0.5)]]))}
+    return [("bump", CombinerProgram((bump,)), white, r"D3D stage 0: BUMPENVMAP needs GL_ATI_envmap_bumpmap"),
+            ("specular", CombinerProgram((pre, spec)), None, r"D3D stage 1: D3DTA_SPECULAR"),
+            ("dot3 alpha", CombinerProgram((dot_alpha,)), grey, r"D3D stage 0: DOTPRODUCT3 as the alpha"),
+            ("premodulate", CombinerProgram((premod0, premod1)), two, r"D3D stage 1: PREMODULATE")]
+
+
+def test_d3d_unsupported_setups_fail_with_stage_and_feature(gl):
+    # on a driver without ARB_fragment_program (and ATI_envmap_bumpmap) these stop with the
+    # stage and the missing feature
+    v = verts(QUAD, color=(0.3, 0.6, 0.9, 0.5), tex={0: QUAD_UV})
     saved = gl.extensions
     gl.extensions = set(saved) - {"GL_ARB_fragment_program", "GL_ATI_envmap_bumpmap"}
     try:
-        with pytest.raises(TraceError) as ei:
-            gl.draw(d3d_call(v, CombinerProgram((bump,)), textures={0: tex2d(np.ones((1, 1, 4)))}))
+        for name, prog, textures, message in _unsupported_setups():
+            with pytest.raises(TraceError, match=message) as ei:
+                gl.draw(d3d_call(v, prog, textures=textures))
+            assert "t.trace:3:1" in str(ei.value), name
     finally:
         gl.extensions = saved
-    msg = str(ei.value)
-    assert "D3D stage 0" in msg and "GL_ATI_envmap_bumpmap" in msg and "t.trace:3:1" in msg
-    spec = Stage(None, op(Op.MODULATE, P, Operand(Source.SECONDARY)), op(Op.REPLACE, PA))
-    pre = Stage(None, op(Op.REPLACE, P), op(Op.REPLACE, PA))
-    with pytest.raises(TraceError, match=r"D3D stage 1: D3DTA_SPECULAR"):
-        gl.draw(d3d_call(v, CombinerProgram((pre, spec))))
     # a DUDV texture read by the texture environment (no bump stage) needs
     # ATI_envmap_bumpmap for its (0, 0, 0, 1) colour
     dudv = Texture(levels=[np.zeros((4, 1, 1, 1), np.float32)], base_format="dudv", format="V8U8")
     with pytest.raises(TraceError, match="GL_ATI_envmap_bumpmap"):
         gl.draw(d3d_call(v, CombinerProgram((Stage(0, op(Op.REPLACE, T), op(Op.REPLACE, TA)),)),
                          textures={0: dudv}))
+
+
+def test_d3d_setups_without_a_texenv_form_run_as_fragment_programs(gl):
+    # with ARB_fragment_program the same setups render, and as the reference does
+    from tracevm.backends.numpy_backend import NumpyBackend
+    if "GL_ARB_fragment_program" not in gl.extensions:
+        pytest.skip("this driver has no GL_ARB_fragment_program")
+    v = verts(QUAD, color=(0.3, 0.6, 0.9, 0.5), tex={0: QUAD_UV}, spec=(0.5, 0.25, 0.125, 0.0))
+    for name, prog, textures, _ in _unsupported_setups():
+        call = d3d_call(v, prog, textures=textures)
+        before = gl.fragment_program_draws
+        got = render(gl, call)
+        assert gl.fragment_program_draws == before + 1, name
+        ref = NumpyBackend()
+        want = render(ref, call)
+        assert np.abs(got - want).max() <= 1, (name, got[4, 4], want[4, 4])
 
 
 def test_lowering_without_extensions():

@@ -626,13 +626,17 @@ class GLBackend(Backend):
         return (np.ascontiguousarray(diffuse), np.ascontiguousarray(specular[:, :3]))
 
     # -- textures and texture environments
-    def _needs_fragment_program(self, call: DrawCall) -> bool:
-        """Bump stages on a driver without ATI_envmap_bumpmap: the whole combiner program
-        runs as an ARB fragment program (:mod:`.gl_fragprog`)."""
-        return (any(st.kind == "bump" for st in call.program.stages)
-                and "GL_ATI_envmap_bumpmap" not in self.extensions
-                and "GL_ARB_fragment_program" in self.extensions
+    def _has_fragment_programs(self) -> bool:
+        return ("GL_ARB_fragment_program" in self.extensions
                 and "GL_ARB_texture_float" in self.extensions)
+
+    def _needs_fragment_program(self, call: DrawCall) -> bool:
+        """Bump stages: the whole combiner program runs as an ARB fragment program
+        (:mod:`.gl_fragprog`; Mesa has no ATI_envmap_bumpmap, and the texture-environment
+        path does not implement it). So does a D3D program the texture environment cannot
+        express (:meth:`_units`)."""
+        return (any(st.kind == "bump" for st in call.program.stages)
+                and self._has_fragment_programs())
 
     def _fragment_program_units(self, call: DrawCall) -> None:
         GL = self.GL
@@ -705,7 +709,15 @@ class GLBackend(Backend):
             def has_tex(u):
                 return u < len(call.units) and call.units[u] is not None and call.units[u].texture is not None
             label = "D3D stage" if call.api == "d3d" else "GL unit"
-            envs = lower_program(call.program, self.extensions, self.units, has_tex, label)
+            try:
+                envs = lower_program(call.program, self.extensions, self.units, has_tex, label)
+            except GLLowerError:
+                # D3DTA_SPECULAR arguments, PREMODULATE, a lone DOTPRODUCT3 alpha op, ...:
+                # no texture-environment form, but a fragment program has one
+                if not self._has_fragment_programs():
+                    raise
+                self._fragment_program_units(call)
+                return
             for env in envs:
                 tu = call.units[env.texture_unit] if env.texture_unit is not None else None
                 tex = tu.texture if tu is not None else None
