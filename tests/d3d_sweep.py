@@ -10,9 +10,11 @@ stage cascade's result. The quad's edges lie on half-integer positions, i.e. bet
 centres (D3D pixel centres are integers, LANGUAGE.md), so no fill-rule tie decides which
 pixels a cell covers (softpipe breaks ties on vertical edges its own way, GL_BACKEND.md).
 
-Left out, because the gl backend refuses them with an error by design (GL_BACKEND.md,
-gl_lower.py): D3DTA_SPECULAR arguments, PREMODULATE, BUMPENVMAP[LUMINANCE], and
-DOTPRODUCT3 as the ALPHAOP while the COLOROP is something else.
+D3DTA_SPECULAR arguments, PREMODULATE and DOTPRODUCT3 as the ALPHAOP alone have no GL
+texture-environment form (gl_lower.py); the gl backend runs those cells as ARB fragment
+programs (gl_fragprog.py, GL_BACKEND.md), so they are in the sweep too. Left out:
+BUMPENVMAP[LUMINANCE] with a texture (the bump traces and test_d3d_crosscheck's bump tests
+cover it; a solid du/dv texel would only shift a solid texture's lookup).
 
 Values are bytes (0xAARRGGBB) throughout, so every side starts from identical inputs.
 """
@@ -35,25 +37,26 @@ TOP = {name: v for v, name in enumerate((
     "MODULATEINVALPHA_ADDCOLOR", "MODULATEINVCOLOR_ADDALPHA", "BUMPENVMAP",
     "BUMPENVMAPLUMINANCE", "DOTPRODUCT3"), start=1)}
 
-# The ops gl_lower expresses (every DX6/7 op but PREMODULATE and the bump ops).
+# Every DX6/7 op but the bump ops (section 6 has those without a texture).
 OPS = ("SELECTARG1", "SELECTARG2", "MODULATE", "MODULATE2X", "MODULATE4X", "ADD",
        "ADDSIGNED", "ADDSIGNED2X", "SUBTRACT", "ADDSMOOTH", "BLENDDIFFUSEALPHA",
        "BLENDTEXTUREALPHA", "BLENDFACTORALPHA", "BLENDTEXTUREALPHAPM", "BLENDCURRENTALPHA",
-       "MODULATEALPHA_ADDCOLOR", "MODULATECOLOR_ADDALPHA", "MODULATEINVALPHA_ADDCOLOR",
-       "MODULATEINVCOLOR_ADDALPHA", "DOTPRODUCT3")
-# As ALPHAOP: DOTPRODUCT3 only together with a DOTPRODUCT3 COLOROP (which overrides the
-# ALPHAOP anyway, Wine utils.c); alone it has no GL form (COMBINE_ALPHA takes no DOT3).
-ALPHA_OPS = tuple(o for o in OPS if o != "DOTPRODUCT3") + ("DISABLE",)
+       "PREMODULATE", "MODULATEALPHA_ADDCOLOR", "MODULATECOLOR_ADDALPHA",
+       "MODULATEINVALPHA_ADDCOLOR", "MODULATEINVCOLOR_ADDALPHA", "DOTPRODUCT3")
+# As ALPHAOP: every op; a DOTPRODUCT3 COLOROP overrides the ALPHAOP anyway (Wine utils.c),
+# a DOTPRODUCT3 ALPHAOP under another COLOROP is the dot product in alpha alone.
+ALPHA_OPS = OPS + ("DISABLE",)
 # Ops that read both arguments (so a slot under test is really read).
-TWO_ARG_OPS = tuple(o for o in OPS if o not in ("SELECTARG1", "SELECTARG2"))
+TWO_ARG_OPS = tuple(o for o in OPS if o not in ("SELECTARG1", "SELECTARG2", "PREMODULATE"))
 
-# D3DTA selectors (semantics.md §1.2); SPECULAR is refused by gl_lower (no GL texenv source
-# reads the secondary colour, Wine state.c).
-SELECTORS = ("D3DTA_DIFFUSE", "D3DTA_CURRENT", "D3DTA_TEXTURE", "D3DTA_TFACTOR")
+# D3DTA selectors (semantics.md §1.2). GL's texture environment has no source for the
+# secondary colour (Wine state.c); those cells run as fragment programs on the gl backend.
+SELECTORS = ("D3DTA_DIFFUSE", "D3DTA_CURRENT", "D3DTA_TEXTURE", "D3DTA_TFACTOR",
+             "D3DTA_SPECULAR")
 MODIFIERS = ((), ("D3DTA_COMPLEMENT",), ("D3DTA_ALPHAREPLICATE",),
              ("D3DTA_COMPLEMENT", "D3DTA_ALPHAREPLICATE"))
 TA = {"D3DTA_DIFFUSE": 0, "D3DTA_CURRENT": 1, "D3DTA_TEXTURE": 2, "D3DTA_TFACTOR": 3,
-      "D3DTA_COMPLEMENT": 0x10, "D3DTA_ALPHAREPLICATE": 0x20}
+      "D3DTA_SPECULAR": 4, "D3DTA_COMPLEMENT": 0x10, "D3DTA_ALPHAREPLICATE": 0x20}
 SLOTS = ("COLORARG1", "COLORARG2", "ALPHAARG1", "ALPHAARG2")
 
 # Byte values with the edges and the neighbourhood of the 0.5 bias well represented.
@@ -99,6 +102,7 @@ class Setup:
     diffuse: int             # 0xAARRGGBB
     tfactor: int             # 0xAARRGGBB
     stages: list = field(default_factory=list)   # stage k = StageSetup; DISABLE ends the cascade
+    specular: int = 0        # 0xAARRGGBB, what D3DTA_SPECULAR reads
 
 
 def _color(rng) -> int:
@@ -157,8 +161,6 @@ def _arg(rng, texture_weight=2) -> tuple:
 def _stage(rng, textures, colorop=None, alphaop=None, fixed=None, texture="pick") -> StageSetup:
     cop = colorop or rng.choice(OPS)
     aop = alphaop or rng.choice(ALPHA_OPS)
-    if aop == "DOTPRODUCT3" and cop != "DOTPRODUCT3":
-        aop = "MODULATE"
     tex = textures.pop() if texture == "pick" else texture
     st = StageSetup(tex, cop, _arg(rng), _arg(rng), aop, _arg(rng), _arg(rng))
     for k, v in (fixed or {}).items():
@@ -266,6 +268,19 @@ def setups(seed: int = 1999, n_random: int = 110) -> list:
         stages = [_stage(rng, texs, texture="pick" if rng.random() > 0.08 else None)
                   for _ in range(n)]
         out.append(Setup(f"chain{n} #{rep}", _color(rng), _color(rng), stages))
+    # 8. PREMODULATE before a textured stage (its texel scales the next stage's, lower_d3d)
+    for k in range(2):
+        for rep in range(3):
+            texs = pick()
+            stages = [_stage(rng, texs) for _ in range(k + 2)]
+            stages[k].colorop = "PREMODULATE"
+            out.append(Setup(f"PREMODULATE on stage {k} before a texture #{rep}", _color(rng),
+                             _color(rng), stages))
+    # every cell gets its own specular colour (read only through D3DTA_SPECULAR: the colour
+    # sum is off)
+    srng = random.Random(seed + 1)
+    for st in out:
+        st.specular = _color(srng)
     return out
 
 
@@ -306,13 +321,13 @@ void Stage(DWORD k, LPDIRECT3DTEXTURE2 t, DWORD cop, DWORD ca1, DWORD ca2, DWORD
 }
 
 // A CELL x CELL quad whose edges lie between pixel centres (D3D centres are integers).
-void Cell(int x, int y, DWORD diffuse, DWORD tfactor)
+void Cell(int x, int y, DWORD diffuse, DWORD tfactor, DWORD specular)
 {
     D3DTLVERTEX q[] = {
-        { x - 0.5, y - 0.5, 0.5, 1, diffuse, 0, 0.25, 0.25 },
-        { x + %(cell)d - 0.5, y - 0.5, 0.5, 1, diffuse, 0, 0.75, 0.25 },
-        { x - 0.5, y + %(cell)d - 0.5, 0.5, 1, diffuse, 0, 0.25, 0.75 },
-        { x + %(cell)d - 0.5, y + %(cell)d - 0.5, 0.5, 1, diffuse, 0, 0.75, 0.75 },
+        { x - 0.5, y - 0.5, 0.5, 1, diffuse, specular, 0.25, 0.25 },
+        { x + %(cell)d - 0.5, y - 0.5, 0.5, 1, diffuse, specular, 0.75, 0.25 },
+        { x - 0.5, y + %(cell)d - 0.5, 0.5, 1, diffuse, specular, 0.25, 0.75 },
+        { x + %(cell)d - 0.5, y + %(cell)d - 0.5, 0.5, 1, diffuse, specular, 0.75, 0.75 },
     };
     pd3dDevice->SetRenderState(D3DRENDERSTATE_TEXTUREFACTOR, tfactor);
     pd3dDevice->DrawPrimitive(D3DPT_TRIANGLESTRIP, D3DFVF_XYZRHW | D3DFVF_DIFFUSE | D3DFVF_SPECULAR | D3DFVF_TEX1, q, 4, 0);
@@ -348,7 +363,7 @@ def trace_text(sweep: list, pool: Optional[list] = None) -> str:
                        f"{arg_text(s.alphaarg2)});")
         if len(stages) < 8 and (not stages or stages[-1].colorop != "DISABLE"):
             out.append(f"pd3dDevice->SetTextureStageState({len(stages)}, D3DTSS_COLOROP, D3DTOP_DISABLE);")
-        out.append(f"Cell({x}, {y}, 0x{st.diffuse:08X}, 0x{st.tfactor:08X});")
+        out.append(f"Cell({x}, {y}, 0x{st.diffuse:08X}, 0x{st.tfactor:08X}, 0x{st.specular:08X});")
     out += ["pd3dDevice->EndScene();", "pd3dDevice->Present(NULL, NULL, NULL, NULL);", ""]
     return "\n".join(out)
 
@@ -367,7 +382,7 @@ def reference(st: Setup, pool: Optional[list] = None, rounded: bool = True) -> t
     if n < 8:
         states.append({"D3DTSS_COLOROP": TOP["DISABLE"]})
     texels = [None if s.texture is None else d3dcolor(pool[s.texture][2]) for s in st.stages[:n]]
-    rgba = ref_d3d(states, texels, d3dcolor(st.diffuse), (0.0, 0.0, 0.0, 0.0), st.tfactor)
+    rgba = ref_d3d(states, texels, d3dcolor(st.diffuse), d3dcolor(st.specular), st.tfactor)
     if not rounded:
         return tuple(rgba)
     return tuple(int(math.floor(min(max(c, 0.0), 1.0) * 255.0 + 0.5)) for c in rgba)

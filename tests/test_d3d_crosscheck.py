@@ -1,6 +1,8 @@
 """Cross-check of Direct3D 6/7 texture stages: the numpy pipeline against Mesa through the gl
 backend (whose ``gl_lower`` turns the canonical combiner program into GL combine state the
-way Wine does), plus tests/refmodel.py's independent scalar model as a third opinion.
+way Wine does, and whose ``gl_fragprog`` writes an ARB fragment program for what GL
+combine state cannot express: specular arguments, PREMODULATE, a lone DOT3 alpha op, bump
+stages), plus tests/refmodel.py's independent scalar model as a third opinion.
 
 The sweep (tests/d3d_sweep.py, > 300 setups) renders as one D3D trace of 4x4 cells, each a
 constant-colour XYZRHW quad with solid textures and point filtering, so only the stage

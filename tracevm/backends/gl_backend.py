@@ -159,6 +159,7 @@ class GLBackend(Backend):
         self._env_cache = [dict() for _ in range(self.units)]
         self._programs: dict = {}      # ARB fragment program text -> program name
         self._fp_on = False
+        self._secondary_unit = None       # coordinate set carrying D3D's specular (fp path)
         self.fragment_program_draws = 0   # draws that ran on the fragment-program path
         self._keep = []
         GL = self.GL
@@ -559,11 +560,15 @@ class GLBackend(Backend):
             pos = np.stack([xn * w, yn * w, zn * w, w], axis=1)
         pos = np.ascontiguousarray(pos, np.float32)
         color = np.ascontiguousarray(v.color, np.float32)
-        spec = np.ascontiguousarray(np.asarray(v.specular, np.float32)[:, :3])
+        spec4 = np.ascontiguousarray(np.asarray(v.specular, np.float32))
         if call.api == "d3d":
             lt = call.vertex_state.lighting
             if lt is not None and lt.enabled and not v.pretransformed:
-                color, spec = self._d3d_lit_colors(call)
+                color, spec4 = self._d3d_lit_colors(call)
+        if spec4.shape[1] < 4:
+            spec4 = np.concatenate([spec4, np.zeros((n, 4 - spec4.shape[1]), np.float32)], axis=1)
+        spec4 = np.ascontiguousarray(spec4, np.float32)
+        spec = np.ascontiguousarray(spec4[:, :3])
         self._keep += [pos, color, spec]
         GL.glEnableClientState(GL.GL_VERTEX_ARRAY)
         GL.glVertexPointer(4, GL.GL_FLOAT, 0, pos)
@@ -583,6 +588,11 @@ class GLBackend(Backend):
         vs = call.vertex_state
         for k in range(self.units):
             GL.glClientActiveTexture(GL.GL_TEXTURE0 + k)
+            if k == self._secondary_unit:
+                self._keep.append(spec4)
+                GL.glEnableClientState(GL.GL_TEXTURE_COORD_ARRAY)
+                GL.glTexCoordPointer(4, GL.GL_FLOAT, 0, spec4)
+                continue
             unit = call.units[k] if k < len(call.units) else None
             if unit is None:
                 GL.glDisableClientState(GL.GL_TEXTURE_COORD_ARRAY)
@@ -623,7 +633,7 @@ class GLBackend(Backend):
         diffuse, specular = fn(call.vertices, call.vertex_state)
         diffuse = np.asarray(diffuse, np.float32)
         specular = np.asarray(specular, np.float32)
-        return (np.ascontiguousarray(diffuse), np.ascontiguousarray(specular[:, :3]))
+        return (np.ascontiguousarray(diffuse), np.ascontiguousarray(specular))
 
     # -- textures and texture environments
     def _has_fragment_programs(self) -> bool:
@@ -653,7 +663,13 @@ class GLBackend(Backend):
             tu = unit(u)
             return tu is not None and tu.texture is not None and tu.texture.is_bump
 
-        fp = build_fragment_program(call.program, call.api, target, is_bump)
+        used = call.program.units_used()
+        free = [u for u in range(self.units) if u not in used]
+        # D3D's specular alpha (all four components) rides in a spare coordinate set (_arrays)
+        self._secondary_unit = free[-1] if call.api == "d3d" and free else None
+        secondary = (f"fragment.texcoord[{self._secondary_unit}]" if self._secondary_unit is not None
+                     else "fragment.color.secondary")
+        fp = build_fragment_program(call.program, call.api, target, is_bump, secondary)
         if max(fp.units, default=-1) >= self.units:
             self._fail(f"the program samples unit {max(fp.units)} but the driver has "
                        f"{self.units} texture units", call)
@@ -698,6 +714,7 @@ class GLBackend(Backend):
 
     def _units(self, call: DrawCall) -> None:
         GL = self.GL
+        self._secondary_unit = None
         if self._needs_fragment_program(call):
             self._fragment_program_units(call)
             return

@@ -53,9 +53,14 @@ class FragmentProgram:
         self.units = units
 
 
-def build(program: CombinerProgram, api: str, unit_target, unit_is_bump) -> FragmentProgram:
+def build(program: CombinerProgram, api: str, unit_target, unit_is_bump,
+          secondary: str = "fragment.color.secondary") -> FragmentProgram:
     """The fragment program of ``program``. ``unit_target(u)`` is ``"2D"`` or ``"3D"`` for
-    unit ``u``; ``unit_is_bump(u)`` tells whether its texture is a du/dv texture."""
+    unit ``u``; ``unit_is_bump(u)`` tells whether its texture is a du/dv texture.
+    ``secondary`` is the fragment attribute holding the secondary colour: GL's secondary
+    colour has no alpha, so for D3D, whose D3DTA_SPECULAR alpha is the vertex specular's
+    alpha (the fog factor, semantics.md §1.2), the backend passes all four components in a
+    spare texture-coordinate set and names it here."""
     lines = ["!!ARBfp1.0"]
     body = []
     locals_: list = []
@@ -135,6 +140,16 @@ def build(program: CombinerProgram, api: str, unit_target, unit_is_bump) -> Frag
 
     prev = "fragment.color.primary"
     n_operand = [0]
+    sec_holder: list = []
+
+    def secondary_color():
+        # clamped like a colour (the vertex stage clamps GL's colours; a texture
+        # coordinate set is not clamped)
+        if not sec_holder:
+            t = temp("sec")
+            body.append(f"MOV_SAT {t}, {secondary};")
+            sec_holder.append(t)
+        return sec_holder[0]
 
     def operand(op: Operand, st, k, group: str) -> str:
         s = op.source
@@ -143,7 +158,7 @@ def build(program: CombinerProgram, api: str, unit_target, unit_is_bump) -> Frag
         elif s is Source.PRIMARY:
             src = "fragment.color.primary"
         elif s is Source.SECONDARY:
-            src = "fragment.color.secondary"
+            src = secondary_color()
         elif s is Source.TEXTURE:
             src = color_of(st.unit)
             if st.texture_scale_unit is not None:
@@ -224,7 +239,7 @@ def build(program: CombinerProgram, api: str, unit_target, unit_is_bump) -> Frag
     out = temp("outc")
     body.append(f"MOV {out}, {prev};")
     if program.specular_add:
-        body.append(f"ADD_SAT {out}.xyz, {out}, fragment.color.secondary;")
+        body.append(f"ADD_SAT {out}.xyz, {out}, {secondary_color()};")
     body.append(f"MOV result.color, {out};")
     if temps:
         lines.append("TEMP " + ", ".join(sorted(temps)) + ";")
