@@ -356,6 +356,11 @@ def test_d3d_setups_without_a_texenv_form_run_as_fragment_programs(gl):
         assert np.abs(got - want).max() <= 1, (name, got[4, 4], want[4, 4])
 
 
+def test_fragment_program_covers_every_op():
+    from tracevm.backends.gl_fragprog import _OP_CODE
+    assert set(_OP_CODE) == set(Op)
+
+
 def test_lowering_without_extensions():
     st = Stage(0, op(Op.MODULATE_ADD, T, P, TA), op(Op.REPLACE, PA))
     # no combine3 but combine4 present: rewritten as a0*a2 + a1*1 under COMBINE4_NV

@@ -84,16 +84,23 @@ def _check_cells_drawn(img, sweep):
         assert (cell == cell[0]).all(), (i, sweep[i].label)
 
 
-def test_sweep_drawcalls_numpy_vs_mesa(gl, sweep):
-    from tracevm.backends.numpy_backend import NumpyBackend
+def _render_sweep(sweep, *backends):
+    """The sweep's DrawCalls on each backend: one image per backend."""
     w, h, calls = cs.drawcalls(sweep)
     images = []
-    for be in (NumpyBackend(), gl):
+    for be in backends:
         be.resize(w, h)
         be.clear((0, 0, 0, 0), 1.0)
         for c in calls:
             be.draw(c)
         images.append(be.read())
+    return images
+
+
+def test_sweep_drawcalls_numpy_vs_mesa(gl, sweep):
+    from tracevm.backends.numpy_backend import NumpyBackend
+    images = _render_sweep(sweep, NumpyBackend(), gl)
+    w, h = cs.grid_size(len(sweep))
     _check_cells_drawn(images[1], sweep)
     bad = _cell_report(images[0], images[1], sweep, SWEEP_TOL)
     assert not bad, f"{len(bad)} setups disagree (numpy vs {gl.renderer}): {bad[:8]}"
@@ -132,14 +139,7 @@ def test_sweep_through_the_fragment_program_path(gl, sweep):
     try:
         if "GL_ARB_fragment_program" not in fp.extensions:
             pytest.skip("this driver has no GL_ARB_fragment_program")
-        w, h, calls = cs.drawcalls(sweep)
-        images = []
-        for be in (NumpyBackend(), fp):
-            be.resize(w, h)
-            be.clear((0, 0, 0, 0), 1.0)
-            for c in calls:
-                be.draw(c)
-            images.append(be.read())
+        images = _render_sweep(sweep, NumpyBackend(), fp)
         assert fp.fragment_program_draws > 0, "the fragment-program path did not run"
     finally:
         fp.close()

@@ -42,6 +42,27 @@ ENUMS = {
 }
 
 
+#: ARB fp instructions of each canonical op (program.py's table): ``{0}``..``{3}`` the
+#: operands, ``{d}`` the masked destination, ``{r}`` the destination read back, ``{x}``,
+#: ``{y}`` scratch temporaries, ``{h}`` the 0.5 vector. INTERPOLATE is LRP (a2*a0 +
+#: (1-a2)*a1); DOT3 replicates 4 * dot3(a0 - 0.5, a1 - 0.5).
+_OP_CODE = {
+    Op.REPLACE: ["MOV {d}, {0};"],
+    Op.MODULATE: ["MUL {d}, {0}, {1};"],
+    Op.ADD: ["ADD {d}, {0}, {1};"],
+    Op.ADD_SIGNED: ["ADD {d}, {0}, {1};", "SUB {d}, {r}, {h};"],
+    Op.SUBTRACT: ["SUB {d}, {0}, {1};"],
+    Op.INTERPOLATE: ["LRP {d}, {2}, {0}, {1};"],
+    Op.DOT3: ["SUB {x}, {0}, {h};", "SUB {y}, {1}, {h};", "DP3 {x}, {x}, {y};",
+              "MUL {d}, {x}, {{4, 4, 4, 4}};"],
+    Op.MODULATE_ADD: ["MAD {d}, {0}, {2}, {1};"],
+    Op.MODULATE_SIGNED_ADD: ["MAD {d}, {0}, {2}, {1};", "SUB {d}, {r}, {h};"],
+    Op.MODULATE_SUBTRACT: ["MAD {d}, {0}, {2}, -{1};"],
+    Op.ADD4: ["MUL {x}, {2}, {3};", "MAD {d}, {0}, {1}, {x};"],
+    Op.ADD4_SIGNED: ["MUL {x}, {2}, {3};", "MAD {d}, {0}, {1}, {x};", "SUB {d}, {r}, {h};"],
+}
+
+
 class FragmentProgram:
     """ARB fp text plus the ``program.local`` values it reads: ``locals[i]`` is a
     4-tuple. ``units`` maps texture unit -> target (``"2D"`` / ``"3D"``) for the units the
@@ -187,40 +208,10 @@ def build(program: CombinerProgram, api: str, unit_target, unit_is_bump,
         return t
 
     def apply(opc: Op, a: list, dst: str, mask: str) -> None:
-        if opc is Op.REPLACE:
-            body.append(f"MOV {dst}{mask}, {a[0]};")
-        elif opc is Op.MODULATE:
-            body.append(f"MUL {dst}{mask}, {a[0]}, {a[1]};")
-        elif opc is Op.ADD:
-            body.append(f"ADD {dst}{mask}, {a[0]}, {a[1]};")
-        elif opc is Op.ADD_SIGNED:
-            body.append(f"ADD {dst}{mask}, {a[0]}, {a[1]};")
-            body.append(f"SUB {dst}{mask}, {dst}, {_ONE_HALF};")
-        elif opc is Op.SUBTRACT:
-            body.append(f"SUB {dst}{mask}, {a[0]}, {a[1]};")
-        elif opc is Op.INTERPOLATE:
-            body.append(f"LRP {dst}{mask}, {a[2]}, {a[0]}, {a[1]};")
-        elif opc is Op.DOT3:
-            x, y = temp("dotx"), temp("doty")
-            body.append(f"SUB {x}, {a[0]}, {_ONE_HALF};")
-            body.append(f"SUB {y}, {a[1]}, {_ONE_HALF};")
-            body.append(f"DP3 {x}, {x}, {y};")
-            body.append(f"MUL {dst}{mask}, {x}, {{4, 4, 4, 4}};")
-        elif opc is Op.MODULATE_ADD:
-            body.append(f"MAD {dst}{mask}, {a[0]}, {a[2]}, {a[1]};")
-        elif opc is Op.MODULATE_SIGNED_ADD:
-            body.append(f"MAD {dst}{mask}, {a[0]}, {a[2]}, {a[1]};")
-            body.append(f"SUB {dst}{mask}, {dst}, {_ONE_HALF};")
-        elif opc is Op.MODULATE_SUBTRACT:
-            body.append(f"MAD {dst}{mask}, {a[0]}, {a[2]}, -{a[1]};")
-        elif opc in (Op.ADD4, Op.ADD4_SIGNED):
-            t = temp("add4")
-            body.append(f"MUL {t}, {a[2]}, {a[3]};")
-            body.append(f"MAD {dst}{mask}, {a[0]}, {a[1]}, {t};")
-            if opc is Op.ADD4_SIGNED:
-                body.append(f"SUB {dst}{mask}, {dst}, {_ONE_HALF};")
-        else:  # pragma: no cover - every canonical op is listed above
-            raise ValueError(f"no fragment-program form for {opc}")
+        # {d}: the masked destination, {r}: the destination read back, {x} {y}: scratch
+        x, y = temp("opx"), temp("opy")
+        for line in _OP_CODE[opc]:
+            body.append(line.format(*a, d=f"{dst}{mask}", r=dst, x=x, y=y, h=_ONE_HALF))
 
     for k, st in enumerate(program.stages):
         if st.kind == "bump":
