@@ -252,6 +252,39 @@ def test_d3d_bumpenvmap_matrix_orientation():
     np.testing.assert_allclose(out[3], [DIFFUSE[0][3], DIFFUSE[1][3]], atol=1e-6)
 
 
+def test_bump_offsets_move_the_lookup_not_the_level_of_detail():
+    # A mipmapped target whose levels are solid red 0.1 / 0.2 / 0.3 / ...: the level comes
+    # from the unperturbed coordinates' derivatives however large the offsets (Mesa
+    # swrast's ATI_envmap_bumpmap reuses the span's lambda; README choices table).
+    from tracevm.texture.texture import generate_mipmaps
+    lv0 = np.zeros((4, 1, 8, 8), np.float32)
+    levels = generate_mipmaps(lv0)
+    for k, lv in enumerate(levels):
+        lv[0] = (k + 1) / 10
+        lv[3] = 1.0
+    env = Texture(levels=levels, base_format="rgba")
+    bump = solid((3.0, -2.0, 0.0, 1.0), fmt="dudv")        # offsets of whole textures
+    textures = [bump, env] + [None] * 6
+    st = [stage(cop=V("D3DTOP_BUMPENVMAP"), c1=V("D3DTA_TEXTURE"), c2=V("D3DTA_CURRENT"),
+                D3DTSS_BUMPENVMAT00=1.0, D3DTSS_BUMPENVMAT01=0.0, D3DTSS_BUMPENVMAT10=0.0,
+                D3DTSS_BUMPENVMAT11=1.0),
+          stage(cop=V("D3DTOP_SELECTARG1"), c1=V("D3DTA_TEXTURE"), aop=V("D3DTOP_SELECTARG1"),
+                a1=V("D3DTA_CURRENT"))] + [stage(cop=1)] * 6
+    prog = lower_d3d(st, textures, {"D3DRENDERSTATE_TEXTUREFACTOR": 0})
+    n = 2
+    fr = frags(n=n)
+    fr.coords[1][0] = [0.3, 0.55]
+    # d(s, t)/dx = 2/8 per pixel: rho = 2 texels, lambda = 1 -> level 1 (red 0.2)
+    d = np.zeros((6, n), np.float32)
+    d[0] = d[4] = 0.25
+    fr.derivs = [None, d] + [None] * 6
+    units = [TextureUnit(texture=bump),
+             TextureUnit(texture=env, mip_filter="nearest", min_filter="nearest",
+                         mag_filter="nearest")] + [TextureUnit() for _ in range(6)]
+    out = evaluate(prog, units, fr, api="d3d")
+    np.testing.assert_allclose(out[0], [0.2, 0.2], atol=1e-6)
+
+
 @pytest.mark.parametrize("scale,offset,expected", [
     (2.0, 0.1, 0x994C72),      # Wine Windows-run vector: L' = 0.6
     (10.0, 10.0, 0xFF80C0),    # L' clamped to 1: unchanged

@@ -24,9 +24,10 @@ written here is the *entire* combiner program, stage by stage, with the semantic
 The driver filters the textures (the dudv maps are uploaded as float textures, so the
 signed values filter exactly) and evaluates the program in float. One difference is left:
 for a *mipmapped* bump target the driver takes the level of detail from the perturbed
-coordinates' derivatives, the reference from the unperturbed ones (evaluate.py passes the
-unit's own derivatives); which one DX6-era hardware used is not documented, and no trace
-here mipmaps a bump target. Anything else -- a
+coordinates' derivatives, the reference from the unperturbed ones -- as Mesa's own
+ATI_envmap_bumpmap did (swrast ``_swrast_texture_span`` samples the target with the span's
+precomputed lambda); which one DX6-era hardware used is not documented, and no trace here
+mipmaps a bump target. Anything else -- a
 stage reading a unit with no texture -- reads the backend's white dummy texture, the
 (1, 1, 1, 1) of :mod:`tracevm.combiner.evaluate`.
 """

@@ -106,6 +106,9 @@ class _Texels:
                 coords = coords.copy()
                 coords[0] += off[0]
                 coords[1] += off[1]
+            # The level of detail stays that of the unperturbed coordinates: the bump
+            # offsets move the lookup, not the LOD (Mesa swrast's ATI_envmap_bumpmap
+            # samples the target with the span's precomputed lambda; README choices).
             derivs = self.frags.derivs[u] if u < len(self.frags.derivs) else None
             val = sample(unit, coords, derivs, api=self.api, probe=self.probe,
                          probe_index=self.pidx, unit_index=u, channels=self.channels.get(u))
