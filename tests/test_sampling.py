@@ -352,3 +352,45 @@ def test_derived_cache_is_bounded():
                         address=("border", "border", "wrap"), border_color=(k / 200, 0, 0, 1))
         sample(u, c, None, api="gl")
     assert len(tex._derived) <= 4 * len(tex.levels) + 4
+
+
+# ---------------------------------------------------------------- fast paths vs general path
+from hypothesis import HealthCheck, given, settings, strategies as hst  # noqa: E402
+
+_MODES = ["wrap", "mirror", "clamp_to_edge", "border", "clamp"]
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(w=hst.integers(1, 9), h=hst.integers(1, 9), d=hst.sampled_from([1, 1, 3]),
+       pattern=hst.lists(hst.sampled_from(["rand", "dup", "const"]), min_size=4, max_size=4),
+       ms=hst.sampled_from(_MODES), mt=hst.sampled_from(_MODES), mr=hst.sampled_from(_MODES),
+       linear=hst.booleans(), seed=hst.integers(0, 2**31 - 1),
+       read=hst.lists(hst.booleans(), min_size=4, max_size=4))
+def test_fast_sampling_paths_match_the_general_path(w, h, d, pattern, ms, mt, mr, linear, seed,
+                                                    read):
+    # Random level shapes (not powers of two too), channel patterns, address modes per
+    # axis, filters and read channels: the fast paths (compaction, padded levels, the
+    # in-place lerps) against _filter_level's general path (the sum of w_ij * t_ij form,
+    # taken with ``collect``), which shares none of them. Equal up to float32 rounding.
+    from tracevm.texture.sample import _ADDRESS, _border_for, _filter_level
+    rng = np.random.default_rng(seed)
+    lv = np.empty((4, d, h, w), np.float32)
+    for c, kind in enumerate(pattern):
+        if kind == "dup" and c > 0:
+            lv[c] = lv[c - 1]
+        elif kind == "const":
+            lv[c] = np.float32(rng.random())
+        else:
+            lv[c] = rng.random((d, h, w))
+    tex = Texture(levels=[lv], base_format="rgba", target="3d" if d > 1 else "2d")
+    fns = [_ADDRESS[ms], _ADDRESS[mt], _ADDRESS[mr]]
+    border = _border_for("rgba", tuple(rng.random(4)), "gl")
+    m = 64
+    s, t, r = ((rng.random(m) * 5 - 2).astype(np.float32) for _ in range(3))
+    s[:4] = [0.0, 1.0, 0.5 / w, -0.5 / w]
+    chans = tuple(read) if any(read) else None
+    fast = _filter_level(lv, s, t, r, linear, fns, border, d > 1, tex=tex, channels=chans)
+    slow = _filter_level(lv, s, t, r, linear, fns, border, d > 1, collect=[])
+    for c in range(4):
+        if chans is None or chans[c]:
+            np.testing.assert_allclose(fast[c], slow[c], rtol=0, atol=2e-6)
