@@ -456,3 +456,43 @@ def test_gl_rejected_texenv_is_an_error(gl):
                                                    "GL_COMBINE_RGB": E["GL_BUMP_ENVMAP_ATI"]}})
     with pytest.raises((GLBackendError, TraceError), match="GL unit 0: GL_BUMP_ENVMAP_ATI"):
         gl.draw(call)
+
+
+_WIDE = """tvRenderTarget(64, 64);
+glClearColor(0, 0, 0, 1);
+glClear(GL_COLOR_BUFFER_BIT);
+glMatrixMode(GL_PROJECTION);
+glLoadIdentity();
+glOrtho(0, 64, 0, 64, -1, 1);
+glLineWidth(%(w)s);
+glBegin(GL_LINES);
+%(lines)s
+glEnd();
+tvPresent();
+"""
+
+
+@pytest.mark.parametrize("width", [1.0, 3.0, 5.0])
+def test_wide_lines_agree_with_mesa(gl, width):
+    """GL 1.5 §3.4.2 wide lines, against llvmpipe (softpipe's one-pixel lines already
+    differ at a third of their pixels, test_gl_crosscheck's line rule). Axis-aligned lines
+    have one reading and must match exactly; sloped ones may differ at ends and exact
+    ties (GL 1.5 §3.4.1's latitude), measured at ~1 % of their pixels."""
+    import tracevm.api as tv
+    straight = ("glColor3f(1, 0, 0); glVertex2f(4.5, 10.5); glVertex2f(60.5, 10.5);\n"
+                "glColor3f(0, 1, 0); glVertex2f(10.5, 4.5); glVertex2f(10.5, 60.5);\n"
+                "glColor3f(0, 0, 1); glVertex2f(60.5, 40.5); glVertex2f(20.5, 40.5);")
+    sloped = ("glColor3f(0, 0, 1); glVertex2f(14.3, 20.2); glVertex2f(58.7, 41.9);\n"
+              "glColor3f(1, 1, 0); glVertex2f(20.2, 14.3); glVertex2f(41.1, 58.6);")
+    for lines, exact in ((straight, True), (sloped, False)):
+        trace = tv.loads(_WIDE % {"w": width, "lines": lines}, name="wide.trace")
+        a = tv.run(trace, backend="numpy").image.astype(int)
+        b = tv.run(trace, backend=gl).image.astype(int)
+        lit = (a[..., :3].max(axis=2) > 0) | (b[..., :3].max(axis=2) > 0)
+        same = (np.abs(a - b).max(axis=2) <= 2)
+        if exact:
+            assert same.all(), np.argwhere(~same)[:8]
+        else:
+            assert same[lit].mean() > 0.97, same[lit].mean()
+        # both are really wide: about `width` pixels per column or row
+        assert lit.sum() > 2 * width * 30

@@ -427,6 +427,66 @@ def test_lines_follow_the_diamond_exit_rule():
     assert [int(np.flatnonzero(r)[0]) for r in cnt[:6]] == [1, 1, 2, 2, 2, 3]
 
 
+@pytest.mark.parametrize("width,rows", [(1, [3]), (3, [2, 3, 4]), (4.6, [1, 2, 3, 4, 5]),
+                                         (0.2, [3])])
+def test_gl_wide_lines_are_columns_of_fragments(width, rows):
+    # GL 1.5 §3.4.2: the width rounds to an integer w (0 -> 1); the segment moves by
+    # -(w-1)/2 in window y and every fragment becomes a column of w growing in +y.
+    # x-major, window (0.5, 3.5) -> (6.5, 3.5) in an 8x8 GL target: columns 0..5 (the end
+    # pixel's diamond holds the end point), window rows `rows` (screen row = 7 - row).
+    def ndc(x, y):
+        return [x / 4 - 1, y / 4 - 1, 0]
+
+    fb = Framebuffer(8, 8)
+    col = np.full((2, 4), 1.0 / 255.0)
+    draw(fb, make_call([ndc(0.5, 3.5), ndc(6.5, 3.5)], col, prim="lines", api="gl", pre=False,
+                       size=(8, 8), rs=RasterState(line_width=width, **ADD)))
+    cnt = counts(fb)
+    assert cnt.max() == 1
+    assert sorted(7 - r for r in set(np.argwhere(cnt)[:, 0].tolist())) == rows
+    assert set(np.argwhere(cnt)[:, 1].tolist()) == set(range(6))
+    assert cnt.sum() == 6 * len(rows)
+    # y-major, window (3.5, 0.5) -> (3.5, 6.5): rows 0..5, columns 3 -/+ (w-1)/2 growing in +x
+    fb = Framebuffer(8, 8)
+    draw(fb, make_call([ndc(3.5, 0.5), ndc(3.5, 6.5)], col, prim="lines", api="gl", pre=False,
+                       size=(8, 8), rs=RasterState(line_width=width, **ADD)))
+    cnt = counts(fb)
+    assert sorted(set(np.argwhere(cnt)[:, 1].tolist())) == rows
+    assert cnt.sum() == 6 * len(rows) and cnt.max() == 1
+
+
+@pytest.mark.parametrize("width", [3, 5])
+def test_gl_wide_sloped_lines_cover_the_parallelogram(width):
+    # An independent reading of GL 1.5 §3.4.2 for odd widths: in every column the line
+    # crosses (its first and last columns aside, where the diamond-exit rule decides), the
+    # fragments are the rows whose centre lies within w/2 of the line, measured vertically
+    # at the column centre -- the parallelogram the spec's figure 3.5 shows.
+    rng = np.random.default_rng(width)
+    N = 64
+    for _ in range(12):
+        x0, x1 = sorted(rng.uniform(2, N - 2, 2))
+        if x1 - x0 < 10:
+            continue
+        y0, y1 = rng.uniform(10, N - 10, 2)
+        if abs(y1 - y0) > 0.9 * (x1 - x0):
+            continue                       # keep it x-major
+        fb = Framebuffer(N, N)
+        pos = [[x / (N / 2) - 1, y / (N / 2) - 1, 0] for x, y in ((x0, y0), (x1, y1))]
+        draw(fb, make_call(pos, np.full((2, 4), 1.0 / 255.0), prim="lines", api="gl",
+                           pre=False, size=(N, N), rs=RasterState(line_width=width, **ADD)))
+        cnt = counts(fb)
+        assert cnt.max() == 1
+        cols = np.unique(np.argwhere(cnt)[:, 1])
+        for i in cols[1:-1]:
+            yc = y0 + (i + 0.5 - x0) * (y1 - y0) / (x1 - x0)
+            d = np.abs(np.arange(N) + 0.5 - yc)
+            if np.any(np.abs(d - width / 2) < 1e-6):
+                continue                   # an exact tie: either row may be chosen
+            want = sorted(np.flatnonzero(d < width / 2).tolist())
+            got = sorted((N - 1 - np.flatnonzero(cnt[:, i])).tolist())
+            assert got == want, (i, yc, got, want)
+
+
 def test_line_colour_interpolation_and_points():
     fb = Framebuffer(8, 1)
     draw(fb, make_call([[0, 0, .5, 1], [8, 0, .5, 1]], [[0, 0, 0, 1], [1, 0, 0, 1]], prim="lines",

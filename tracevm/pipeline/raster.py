@@ -380,8 +380,9 @@ def layers(pix: np.ndarray, size: int) -> list:
 # ---------------------------------------------------------------------------------------
 # lines and points
 # ---------------------------------------------------------------------------------------
-def line_fragments(xs: np.ndarray, ys: np.ndarray, c: float, scissor: tuple):
-    """Rasterize (L, 2) screen segments one pixel wide with the diamond-exit rule.
+def line_fragments(xs: np.ndarray, ys: np.ndarray, c: float, scissor: tuple,
+                   width: float = 1.0, y_up: bool = False):
+    """Rasterize (L, 2) screen segments with the diamond-exit rule, ``width`` pixels wide.
 
     GL 1.5 §3.4.1 (and the D3D line rules, which are the same diamond test): pixel f is
     produced when the segment *exits* the diamond |x - x_f| + |y - y_f| < 1/2 around its
@@ -390,7 +391,15 @@ def line_fragments(xs: np.ndarray, ys: np.ndarray, c: float, scissor: tuple):
     column the exit point along the major axis is solved exactly (u + |e + m u| = 1/2, e the
     minor offset at the column centre, m the slope), so the rule is vectorised over all
     columns of all segments. Returns (seg, i, j, t) with t the screen-space parameter of the
-    column centre, clamped to [0, 1]."""
+    column centre, clamped to [0, 1].
+
+    Wide lines (GL 1.5 §3.4.2, non-antialiased): the width is rounded to the nearest
+    integer w (0 counts as 1); the segment is moved by -(w - 1)/2 in the minor direction
+    (window y for x-major, x for y-major) and rasterized one pixel wide, and each fragment
+    becomes a column (row) of w fragments growing in +minor, every one with the base
+    fragment's parameter t. ``y_up``: window y runs up the screen (GL, whose window y this
+    screen space flips), so the window's -y offset and +y growth are +y and -y here. D3D
+    has no line width."""
     L = xs.shape[0]
     if L == 0:
         z = np.zeros(0, np.int64)
@@ -400,6 +409,12 @@ def line_fragments(xs: np.ndarray, ys: np.ndarray, c: float, scissor: tuple):
     du = u[:, 1] - u[:, 0]
     dv = v[:, 1] - v[:, 0]
     xmaj = np.abs(du) >= np.abs(dv)
+    wide = max(int(np.floor(float(width) + 0.5)), 1)
+    if wide > 1:
+        half = (wide - 1) / 2.0
+        ysign = 1.0 if y_up else -1.0        # screen-y offset of the window's -minor
+        v = v + np.where(xmaj, ysign * half, 0.0)[:, None]
+        u = u - np.where(xmaj, 0.0, half)[:, None]
     a = np.where(xmaj, u[:, 0], v[:, 0])          # major-axis start / end
     b = np.where(xmaj, u[:, 1], v[:, 1])
     pa = np.where(xmaj, v[:, 0], u[:, 0])         # minor-axis start / end
@@ -440,6 +455,13 @@ def line_fragments(xs: np.ndarray, ys: np.ndarray, c: float, scissor: tuple):
     xm = xmaj[seg]
     i = np.where(xm, k, row).astype(np.int64)
     j = np.where(xm, row, k).astype(np.int64)
+    if wide > 1:
+        # the column (row) of each fragment: offsets 0..w-1 along +minor in window space
+        n = seg.size
+        off = np.tile(np.arange(wide, dtype=np.int64), n)
+        seg, i, j, t, xm = (a.repeat(wide) for a in (seg, i, j, t, xm))
+        i = i + np.where(xm, 0, off)
+        j = j + np.where(xm, -off if y_up else off, 0)
     si0, sj0, si1, sj1 = scissor
     ok = (i >= si0) & (i <= si1) & (j >= sj0) & (j <= sj1)
     return seg[ok], i[ok], j[ok], t[ok]

@@ -479,7 +479,10 @@ class _Draw:
     # -- lines and points -----------------------------------------------------------------
     def segments(self, xs, ys, zs, invw, attr, prim_id):
         """Screen-space segments: xs... (L, 2), attr (L, 2, K) float64."""
-        seg, i, j, t = raster.line_fragments(xs, ys, self.smap.c, self.smap.scissor)
+        rs = self.call.raster
+        seg, i, j, t = raster.line_fragments(xs, ys, self.smap.c, self.smap.scissor,
+                                             width=getattr(rs, "line_width", 1.0),
+                                             y_up=self.api == "gl")
         if seg.size == 0:
             return
         ia = invw[seg, 0]
