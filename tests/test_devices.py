@@ -482,3 +482,46 @@ def test_seed_programs_evaluate_the_same():
     b = evaluate(gc.program, units, fr, api="gl", precision="float32")
     np.testing.assert_allclose(a, b, atol=1e-6)
     assert a.std() > 0.02
+
+
+# ---------------------------------------------------------------- unmodelled state
+def _non_default(sd):
+    """A legal value of render state ``sd`` other than its default."""
+    if sd.legal:
+        return min(v for v in sd.legal if v != sd.default)
+    return 1 if sd.default != 1 else 0
+
+
+def test_every_unmodelled_d3d_render_state_warns_once():
+    # the spec marks the render states whose effect tracevm does not model; leaving the
+    # default warns once (an error with --strict), the default itself never does
+    from tracevm.spec import d3d as dspec
+    rows = [sd for sd in dspec.RENDER_STATES.values() if sd.unmodelled]
+    assert {"D3DRENDERSTATE_FOGENABLE", "D3DRENDERSTATE_STENCILENABLE",
+            "D3DRENDERSTATE_WRAP0", "D3DRENDERSTATE_TEXTUREPERSPECTIVE"} <= {sd.name for sd in rows}
+    for sd in rows:
+        v = _non_default(sd)
+        src = (f"pd3dDevice->SetRenderState({sd.name}, {sd.default});\n"
+               f"pd3dDevice->SetRenderState({sd.name}, {v});\n"
+               f"pd3dDevice->SetRenderState({sd.name}, {v});\n")
+        _, res = run(src)
+        assert [w.span.line for w in res.warnings] == [2], (sd.name, res.warnings)
+        assert sd.unmodelled in res.warnings[0].message and sd.name in res.warnings[0].message
+        with pytest.raises(tv.TraceError, match="--strict"):
+            run(src, strict=True)
+    # a modelled state leaves no warning
+    _, res = run("pd3dDevice->SetRenderState(D3DRENDERSTATE_ALPHABLENDENABLE, TRUE);\n")
+    assert not res.warnings
+
+
+def test_every_unmodelled_gl_capability_warns_once_at_a_draw():
+    from tracevm.spec import gl as gspec
+    draw = "glBegin(GL_TRIANGLES); glVertex2f(-1, -1); glVertex2f(1, -1); glVertex2f(0, 1); glEnd();\n"
+    for cap, what in gspec.UNMODELLED_CAPS.items():
+        _, res = run(f"glEnable({cap});\nglDisable({cap});\n" + draw)
+        assert not res.warnings, cap                   # enabled, but never at a draw
+        _, res = run(f"glEnable({cap});\n" + draw + draw)
+        assert len(res.warnings) == 1 and cap in res.warnings[0].message, (cap, res.warnings)
+        assert what in res.warnings[0].message and res.warnings[0].span.line == 2
+    _, res = run("glEnable(GL_BLEND);\nglEnable(GL_DITHER);\n" + draw)
+    assert not res.warnings

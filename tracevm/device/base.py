@@ -29,6 +29,7 @@ class Device:
         self.strict = strict
         self.observer = observer
         self.warnings: list[Diagnostic] = []
+        self._warned: set[str] = set()
         self.frames: list[np.ndarray] = []
         self.span: Optional[Span] = None
         self.call_no = 0
@@ -44,6 +45,12 @@ class Device:
         if self.strict:
             raise TraceError(Diagnostic("error", message + " (--strict)", self.span))
         self.warnings.append(d)
+
+    def _warn_once(self, key: str, message: str) -> None:
+        """:meth:`warn`, the first time ``key`` is seen in the run."""
+        if key not in self._warned:
+            self._warned.add(key)
+            self.warn(message)
 
     def fail(self, message: str) -> TraceError:
         return error(message, self.span)

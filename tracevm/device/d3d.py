@@ -70,7 +70,6 @@ class D3DDevice(Device):
         self.material = D3DMaterial()
         self.viewport = None
         self.in_scene = False
-        self._warned: set[str] = set()
         super().__init__(backend, **kw)
         self.on_resize()
 
@@ -160,14 +159,11 @@ class D3DDevice(Device):
         self.render_states[state] = v
         if sd.name == "D3DRENDERSTATE_TEXTUREMAPBLEND":
             self._apply_texturemapblend(v)
-        elif sd.name in ("D3DRENDERSTATE_FOGENABLE",) and v:
-            self._warn_once("fog", "fog is not modelled by tracevm; FOGENABLE is ignored")
+        elif sd.unmodelled and v != sd.default:
+            # the spec names the states whose effect tracevm does not model
+            self._warn_once(sd.name, f"tracevm does not model {sd.unmodelled}; "
+                                     f"{sd.name} = {v} is ignored")
         return self._ok()
-
-    def _warn_once(self, key: str, message: str) -> None:
-        if key not in self._warned:
-            self._warned.add(key)
-            self.warn(message)
 
     def _apply_texturemapblend(self, mode: int) -> None:
         """DX5 TEXTUREMAPBLEND expressed as stage-0 states, as DX6 drivers and Wine's

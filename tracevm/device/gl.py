@@ -1453,6 +1453,10 @@ class GLDevice(Device):
                            max_level=int(self._param(obj, "GL_TEXTURE_MAX_LEVEL")))
 
     def _draw(self, prim: str, verts: Vertices, indices):
+        for cap, what in spec.UNMODELLED_CAPS.items():
+            if self.enables.get(cap):
+                self._warn_once(cap, f"tracevm does not model {what}; {cap} is enabled at "
+                                     f"this draw and ignored")
         if self.enables.get("GL_CULL_FACE") and self.cull_face == "GL_FRONT_AND_BACK" and prim in (
                 "GL_TRIANGLES", "GL_TRIANGLE_STRIP", "GL_TRIANGLE_FAN", "GL_QUADS", "GL_QUAD_STRIP", "GL_POLYGON"):
             return  # every polygon is culled

@@ -135,11 +135,12 @@ def _e(family):
     return Enum((family,))
 
 
-def _rs(name, typ, default, legal=None, since="DX6", doc=""):
+def _rs(name, typ, default, legal=None, since="DX6", doc="", unmodelled=""):
     full = "D3DRENDERSTATE_" + name
     if legal is None and isinstance(typ, Enum):
         legal = frozenset().union(*(family_values(f) for f in typ.families))
-    return StateDef(full, enums.value_of(full), typ, default, None, legal, since, doc)
+    return StateDef(full, enums.value_of(full), typ, default, None, legal, since, doc,
+                    unmodelled=unmodelled)
 
 
 _LEGACY = "DX5"   # accepted by IDirect3DDevice3 for DX5 code; Wine ddraw maps or ignores them
@@ -147,25 +148,27 @@ _LEGACY = "DX5"   # accepted by IDirect3DDevice3 for DX5 code; Wine ddraw maps o
 _RS_ROWS = [
     _rs("TEXTUREHANDLE", Int(unsigned=True), 0, since=_LEGACY,
         doc="DX5 texture handle for stage 0; SetTexture is the DX6 way"),
-    _rs("ANTIALIAS", _e("D3DANTIALIAS"), 0),
+    _rs("ANTIALIAS", _e("D3DANTIALIAS"), 0, unmodelled="scene antialiasing"),
     _rs("TEXTUREADDRESS", _e("D3DTADDRESS"), 1, since=_LEGACY,
         doc="legacy: stage 0 ADDRESSU and ADDRESSV"),
     # TRUE for IDirect3DDevice3/7, FALSE for older interfaces [MS "Texture Perspective State"]
-    _rs("TEXTUREPERSPECTIVE", _BOOL, 1),
+    _rs("TEXTUREPERSPECTIVE", _BOOL, 1, unmodelled="affine (non-perspective) texturing"),
     _rs("WRAPU", _BOOL, 0, since=_LEGACY), _rs("WRAPV", _BOOL, 0, since=_LEGACY),
     # Default TRUE only if a z-buffer is attached at device creation [W-dd, W-t ddraw4];
     # tracevm always attaches one.
     _rs("ZENABLE", _e("D3DZB"), 1, doc="D3DZB_TRUE: tracevm always attaches a z-buffer"),
     _rs("FILLMODE", _e("D3DFILL"), 3),
     _rs("SHADEMODE", _e("D3DSHADE"), 2),
-    _rs("LINEPATTERN", Int(unsigned=True), 0, doc="D3DLINEPATTERN packed in a DWORD"),
+    _rs("LINEPATTERN", Int(unsigned=True), 0, doc="D3DLINEPATTERN packed in a DWORD",
+        unmodelled="line stipple"),
     _rs("MONOENABLE", _BOOL, 0, since=_LEGACY),
     _rs("ROP2", Int(unsigned=True), 13, since=_LEGACY,
         doc="a GDI R2_* code; 13 is R2_COPYPEN (wingdi.h); ignored"),
     _rs("PLANEMASK", Int(unsigned=True), 0xFFFFFFFF, since=_LEGACY, doc="ignored"),
     _rs("ZWRITEENABLE", _BOOL, 1),
     _rs("ALPHATESTENABLE", _BOOL, 0),
-    _rs("LASTPIXEL", _BOOL, 1, doc="Wine default TRUE"),
+    _rs("LASTPIXEL", _BOOL, 1, doc="Wine default TRUE",
+        unmodelled="drawing the last pixel of lines"),
     # DX5 filters, stage 0 only; note the naming reverses GL's (semantics.md §1.1)
     _rs("TEXTUREMAG", _e("D3DFILTER"), 1, since=_LEGACY,
         doc="legacy stage-0 mag filter (Wine handles NEAREST and LINEAR)"),
@@ -181,33 +184,33 @@ _RS_ROWS = [
     _rs("ALPHAREF", Int(unsigned=True), 0, doc="reference alpha 0..255 in the low byte"),
     _rs("ALPHAFUNC", _e("D3DCMP"), 8),
     # D3D's default is FALSE; GL's dither default is enabled [GL15]
-    _rs("DITHERENABLE", _BOOL, 0),
+    _rs("DITHERENABLE", _BOOL, 0, unmodelled="dithering (the target rounds to nearest)"),
     _rs("ALPHABLENDENABLE", _BOOL, 0, doc="alias D3DRENDERSTATE_BLENDENABLE"),
-    _rs("FOGENABLE", _BOOL, 0),
+    _rs("FOGENABLE", _BOOL, 0, unmodelled="fog"),
     # FALSE on IDirect3DDevice3 (ddraw4 test); Wine sets TRUE only for DX5 devices [W-t]
     _rs("SPECULARENABLE", _BOOL, 0),
     _rs("ZVISIBLE", _BOOL, 0, doc="not supported; ignored"),
     _rs("SUBPIXEL", _BOOL, 0, since=_LEGACY), _rs("SUBPIXELX", _BOOL, 0, since=_LEGACY),
-    _rs("STIPPLEDALPHA", _BOOL, 0),
+    _rs("STIPPLEDALPHA", _BOOL, 0, unmodelled="stippled alpha"),
     _rs("FOGCOLOR", Color(), 0),
     _rs("FOGTABLEMODE", _e("D3DFOG"), 0),
     _rs("FOGSTART", FloatBits(), 0.0, doc="alias FOGTABLESTART"),
     _rs("FOGEND", FloatBits(), 1.0, doc="alias FOGTABLEEND"),
     _rs("FOGDENSITY", FloatBits(), 1.0, doc="alias FOGTABLEDENSITY"),
-    _rs("STIPPLEENABLE", _BOOL, 0, since=_LEGACY),
-    _rs("EDGEANTIALIAS", _BOOL, 0),
+    _rs("STIPPLEENABLE", _BOOL, 0, since=_LEGACY, unmodelled="polygon stipple"),
+    _rs("EDGEANTIALIAS", _BOOL, 0, unmodelled="edge antialiasing"),
     # TRUE initially only on version-1 devices [W-dd]
-    _rs("COLORKEYENABLE", _BOOL, 0),
+    _rs("COLORKEYENABLE", _BOOL, 0, unmodelled="colour-key transparency"),
     _rs("BORDERCOLOR", Color(), 0, since=_LEGACY, doc="legacy stage-0 border colour"),
     _rs("TEXTUREADDRESSU", _e("D3DTADDRESS"), 1, since=_LEGACY),
     _rs("TEXTUREADDRESSV", _e("D3DTADDRESS"), 1, since=_LEGACY),
     _rs("MIPMAPLODBIAS", FloatBits(), 0.0, since=_LEGACY),
-    _rs("ZBIAS", Int(unsigned=True), 0, doc="0..16"),
+    _rs("ZBIAS", Int(unsigned=True), 0, doc="0..16", unmodelled="z bias"),
     _rs("RANGEFOGENABLE", _BOOL, 0),
     _rs("ANISOTROPY", Int(unsigned=True), 1, since=_LEGACY, doc="1 = no anisotropy"),
     _rs("FLUSHBATCH", _BOOL, 0, since=_LEGACY),
     _rs("TRANSLUCENTSORTINDEPENDENT", _BOOL, 0),
-    _rs("STENCILENABLE", _BOOL, 0),
+    _rs("STENCILENABLE", _BOOL, 0, unmodelled="the stencil buffer"),
     _rs("STENCILFAIL", _e("D3DSTENCILOP"), 1),
     _rs("STENCILZFAIL", _e("D3DSTENCILOP"), 1),
     _rs("STENCILPASS", _e("D3DSTENCILOP"), 1),
@@ -221,7 +224,8 @@ _RS_ROWS = [
 ] + [
     # each WRAPn applies to texture-coordinate set n, not to stage n (semantics.md §1.5)
     _rs(f"WRAP{i}", Flags(("D3DWRAP",)), 0, legal=frozenset(range(16)),
-        doc=f"wrap flags of coordinate set {i}") for i in range(8)
+        doc=f"wrap flags of coordinate set {i}",
+        unmodelled="cylindrical texture-coordinate wrapping") for i in range(8)
 ] + [
     _rs("CLIPPING", _BOOL, 1, since="DX7"),
     # accepted but ignored on IDirect3DDevice3: DX6 lights a vertex iff it has no XYZRHW,
@@ -236,14 +240,14 @@ _RS_ROWS = [
     # keeps the declared default; the device documents what it does for Device3.
     _rs("NORMALIZENORMALS", _BOOL, 0, since="DX7",
         doc="DX7 default FALSE; Wine forces TRUE on pre-DX7 devices"),
-    _rs("COLORKEYBLENDENABLE", _BOOL, 0, since="DX7"),
+    _rs("COLORKEYBLENDENABLE", _BOOL, 0, since="DX7", unmodelled="colour-key blending"),
     _rs("DIFFUSEMATERIALSOURCE", _e("D3DMCS"), 1, since="DX7"),
     _rs("SPECULARMATERIALSOURCE", _e("D3DMCS"), 2, since="DX7"),
     _rs("AMBIENTMATERIALSOURCE", _e("D3DMCS"), 0, since="DX7"),
     _rs("EMISSIVEMATERIALSOURCE", _e("D3DMCS"), 0, since="DX7"),
-    _rs("VERTEXBLEND", _e("D3DVBLEND"), 0, since="DX7"),
+    _rs("VERTEXBLEND", _e("D3DVBLEND"), 0, since="DX7", unmodelled="vertex blending"),
     _rs("CLIPPLANEENABLE", Flags(("D3DCLIPPLANE",)), 0, since="DX7",
-        legal=frozenset(range(64))),
+        legal=frozenset(range(64)), unmodelled="user clip planes"),
 ]
 
 #: D3DRENDERSTATE value -> row, for every DX6/7 render state

@@ -267,6 +267,18 @@ ENABLE_CAPS = _set(
     "POLYGON_SMOOTH", "POLYGON_OFFSET_FILL", "COLOR_LOGIC_OP",
     *(f"LIGHT{i}" for i in range(8)), *(f"CLIP_PLANE{i}" for i in range(6)),
 )
+#: capabilities tracevm accepts but does not model: cap -> what it would change. The GL
+#: device warns once when a draw happens with one enabled (GL_DITHER is left out: it is on
+#: by default and dithering is implementation-dependent, GL 1.5 §4.1.9; tracevm rounds).
+UNMODELLED_CAPS = {
+    "GL_FOG": "fog", "GL_STENCIL_TEST": "the stencil buffer",
+    "GL_POLYGON_OFFSET_FILL": "polygon offset", "GL_COLOR_LOGIC_OP": "logic ops",
+    "GL_POINT_SMOOTH": "point antialiasing", "GL_LINE_SMOOTH": "line antialiasing",
+    "GL_POLYGON_SMOOTH": "polygon antialiasing",
+    **{f"GL_TEXTURE_GEN_{c}": "texture-coordinate generation" for c in "STRQ"},
+    **{f"GL_CLIP_PLANE{i}": "user clip planes" for i in range(6)},
+}
+
 #: glEnableClientState arrays
 CLIENT_STATES = _set("VERTEX_ARRAY", "NORMAL_ARRAY", "COLOR_ARRAY", "TEXTURE_COORD_ARRAY",
                      "SECONDARY_COLOR_ARRAY", "INDEX_ARRAY", "EDGE_FLAG_ARRAY")

@@ -213,6 +213,9 @@ class StateDef:
     doc: str = ""
     # number of values the state takes (GL pnames: TEXTURE_ENV_COLOR 4, POSITION 4, ...)
     count: int = 1
+    # what a value other than the default would change that tracevm does not model (e.g.
+    # "fog"); the device warns once when the state leaves its default. "" = modelled.
+    unmodelled: str = ""
 
     def default_for(self, index: int) -> Any:
         if index == 0 and self.default_stage0 is not None:
