@@ -701,7 +701,7 @@ class GLBackend(Backend):
                 msg = GL.glGetString(self._e("GL_PROGRAM_ERROR_STRING_ARB"))
                 msg = msg.decode(errors="replace") if isinstance(msg, bytes) else str(msg)
                 GL.glGetError()
-                self._fail(f"the driver rejected the bump-mapping fragment program at "
+                self._fail(f"the driver rejected the combiner's fragment program at "
                            f"character {pos}: {msg}", call)
             self._programs[fp.text] = name
         ARB.glBindProgramARB(FP, name)
