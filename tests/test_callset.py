@@ -91,5 +91,13 @@ def test_snapshot_writer(tmp_path):
             w.on_draw(call_no, None, dev)
         w.on_call(call_no, name, [], None, dev)
     assert [os.path.basename(p) for p in w.written] == ["call_000001.png", "call_000003.png"]
-    from tracevm.tools.imagecmp import load_png
-    assert (load_png(w.written[1]) == 30).all()
+    from PIL import Image
+    # opaque RGB, as the screen showed it; alpha=True keeps the framebuffer's alpha
+    img = np.asarray(Image.open(w.written[1]))
+    assert img.shape == (2, 3, 3) and (img == 30).all()
+    wa = SnapshotWriter(CallSet.parse("0-10/draw"), str(tmp_path / "alpha"), alpha=True)
+    dev.backend.img = np.full((2, 3, 4), 40, np.uint8)
+    wa.on_draw(5, None, dev)
+    wa.on_call(5, "DrawPrimitive", [], None, dev)
+    img = np.asarray(Image.open(wa.written[0]))
+    assert img.shape == (2, 3, 4) and (img == 40).all()

@@ -29,7 +29,8 @@ def tracevm(*args, cwd):
 
 
 def png(path) -> np.ndarray:
-    return np.asarray(Image.open(path).convert("RGBA"))
+    """The pixels as stored: (H, W, 3) for the default RGB output, (H, W, 4) with --alpha."""
+    return np.asarray(Image.open(path))
 
 
 # D3D: a red rectangle over the top half, alpha 0x80, drawn in pixels (XYZRHW).
@@ -83,8 +84,13 @@ def test_empty_trace_writes_a_cleared_256_png(work):
     r = tracevm("run", "empty.trace", "-o", "out.png", cwd=work)
     assert r.returncode == 0 and r.stderr == ""
     img = png(work / "out.png")
-    assert img.shape == (256, 256, 4) and not img.any()
-    assert Image.open(work / "out.png").mode == "RGBA"
+    assert img.shape == (256, 256, 3) and not img.any()      # (0,0,0): what the screen showed
+    assert Image.open(work / "out.png").mode == "RGB"
+    r = tracevm("run", "empty.trace", "-o", "alpha.png", "--alpha", cwd=work)
+    assert r.returncode == 0 and r.stderr == ""
+    img = png(work / "alpha.png")
+    assert img.shape == (256, 256, 4) and not img.any()      # (0,0,0,0) with --alpha
+    assert Image.open(work / "alpha.png").mode == "RGBA"
 
 
 @pytest.mark.parametrize("name", ["d3d", "gl"])
@@ -92,13 +98,19 @@ def test_png_orientation_and_alpha(work, name):
     r = tracevm("run", f"{name}.trace", "-o", "out.png", cwd=work)
     assert r.returncode == 0, r.stderr
     img = png(work / "out.png")
-    assert img.shape == (256, 256, 4)
+    # what the screen showed: RGB, the framebuffer's alpha (0x80 here) is not in the file
+    assert img.shape == (256, 256, 3)
     top, bottom = img[:120], img[136:]
     chan = 0 if name == "d3d" else 1
     # the first row is the top of the screen for both APIs
     assert (top[..., chan] == 255).all() and (bottom == 0).all()
-    # alpha is the framebuffer's (what the draw wrote), not forced opaque
-    assert (top[..., 3] == 128).all()
+    r = tracevm("run", f"{name}.trace", "-o", "alpha.png", "--alpha", cwd=work)
+    assert r.returncode == 0, r.stderr
+    img = png(work / "alpha.png")
+    assert img.shape == (256, 256, 4)
+    # with --alpha, alpha is the framebuffer's (what the draw wrote), not forced opaque
+    assert (img[:120, :, chan] == 255).all() and (img[:120, :, 3] == 128).all()
+    assert (img[136:] == 0).all()
 
 
 def test_size_overrides_render_target_and_default_viewport(work):
@@ -106,13 +118,13 @@ def test_size_overrides_render_target_and_default_viewport(work):
     r = tracevm("run", "rt.trace", "-o", "a.png", cwd=work)
     assert r.returncode == 0, r.stderr
     a = png(work / "a.png")
-    assert a.shape == (32, 64, 4)
+    assert a.shape == (32, 64, 3)
     assert (a[:15, :, 1] == 255).all() and (a[17:] == 0).all()
     r = tracevm("run", "rt.trace", "-o", "b.png", "--size", "40x20", cwd=work)
     assert r.returncode == 0, r.stderr
     b = png(work / "b.png")
     # the default viewport is the whole (new) target: the quad still covers the top half
-    assert b.shape == (20, 40, 4)
+    assert b.shape == (20, 40, 3)
     assert (b[:9, :, 1] == 255).all() and (b[11:] == 0).all()
 
 

@@ -183,61 +183,18 @@ def _traces():
     return sorted(p for p in d.rglob("*.trace")) if d.is_dir() else []
 
 
-class _LineMaskBackend:
-    """Wraps the numpy backend and also records, per frame, the pixels that line and point
-    draws (and wireframe fill) cover, dilated by one pixel. GL 1.5 §3.4.1 allows line
-    rasterization other than diamond-exit, and softpipe uses its own algorithm, so those
-    pixels are compared separately."""
-
-    def __init__(self):
-        from dataclasses import replace
-        from tracevm.backends.numpy_backend import NumpyBackend
-        from tracevm.combiner.program import CombinerProgram
-        self._replace = replace
-        self._empty = CombinerProgram(())
-        self.inner = NumpyBackend()
-        self.maskb = NumpyBackend()
-        self.name = "numpy"
-        self.masks = []
-
-    def resize(self, w, h):
-        self.inner.resize(w, h)
-        self.maskb.resize(w, h)
-
-    def clear(self, color, depth, rect=None):
-        self.inner.clear(color, depth, rect)
-
-    def draw(self, call):
-        self.inner.draw(call)
-        if call.primitive in ("lines", "line_strip", "line_loop", "points") or call.raster.fill != "solid":
-            v = call.vertices
-            white = self._replace(v, color=np.ones_like(v.color))
-            vs = self._replace(call.vertex_state, lighting=None)
-            rs = self._replace(call.raster, blend=False, depth_test=False, alpha_test=False, cull="none")
-            self.maskb.draw(self._replace(call, vertices=white, vertex_state=vs, raster=rs,
-                                          program=self._empty))
-
-    def read(self):
-        m = self.maskb.read()[..., 0] > 0
-        grown = m.copy()
-        grown[1:] |= m[:-1]; grown[:-1] |= m[1:]
-        grown[:, 1:] |= m[:, :-1]; grown[:, :-1] |= m[:, 1:]
-        grown[1:, 1:] |= m[:-1, :-1]; grown[:-1, :-1] |= m[1:, 1:]
-        grown[1:, :-1] |= m[:-1, 1:]; grown[:-1, 1:] |= m[1:, :-1]
-        self.masks.append(grown)
-        self.maskb.clear((0.0, 0.0, 0.0, 0.0), None)
-        return self.inner.read()
-
-    def close(self):
-        pass
-
-
 @pytest.mark.parametrize("path", _traces() or [None], ids=lambda p: str(p.relative_to(ROOT)) if p else "none")
 def test_trace_directory_agrees(gl, path):
+    """Every trace on numpy and softpipe. Strict: off lines and points at most 1e-4 of the
+    pixels may be over TRACE_TOL (softpipe sets edges up in float, no 1/256 snapping unlike
+    llvmpipe and the numpy rasterizer, so a silhouette pixel at a near-tie can flip
+    coverage), and line pixels are judged apart (GL 1.5 §3.4.1 allows other line
+    algorithms). The same renders also pass `tracevm compare`'s default verdict."""
     if path is None:
         pytest.skip("traces/ holds no traces yet")
     import tracevm.api as tv
     from tracevm.errors import TraceError
+    from tracevm.tools.compare import LineCoverageBackend, compare_results
     trace = tv.load(path)
     try:
         b = tv.run(trace, backend="gl", gl_driver=DRIVER)
@@ -246,27 +203,14 @@ def test_trace_directory_agrees(gl, path):
         if "gl backend:" in msg:
             pytest.skip(f"the driver cannot express this trace: {msg.splitlines()[0]}")
         raise
-    mb = _LineMaskBackend()
-    a = tv.run(trace, backend=mb)
-    fa = a.frames or [a.image]
-    fb = b.frames or [b.image]
-    assert len(fa) == len(fb)
-    masks = mb.masks[-len(fa):] if mb.masks else [np.zeros(fa[0].shape[:2], bool)] * len(fa)
-    for i, (ia, ib) in enumerate(zip(fa, fb)):
-        line = masks[i] if i < len(masks) else np.zeros(ia.shape[:2], bool)
-        d = np.abs(ia.astype(int) - ib.astype(int)).max(axis=2)
-        off = (d > TRACE_TOL) & ~line
-        # softpipe sets edges up in float (no 1/256 snapping, unlike llvmpipe and the numpy
-        # rasterizer), so a silhouette pixel at a near-tie can flip coverage (llvmpipe
-        # agrees on coverage there but its colour interpolation is off by up to 3/255). Allow
-        # 1e-4 of the pixels for that, nothing else.
-        budget = max(2, int(1e-4 * d.size))
-        assert off.sum() <= budget, (
-            f"frame {i}: {int(off.sum())} pixels off the lines differ by more than {TRACE_TOL} "
-            f"(max {int(d[~line].max()) if (~line).any() else 0}) between numpy and {b.renderer}")
-        if line.any():
-            # Line pixels: the algorithms may differ (GL 1.5 §3.4.1), but most must agree.
-            assert (d[line] <= TRACE_TOL).mean() > 0.5, f"frame {i}: line pixels mostly disagree"
+    cover = LineCoverageBackend()
+    a = tv.run(trace, backend=cover)
+    n = a.image.shape[0] * a.image.shape[1]
+    strict = compare_results(a, b, TRACE_TOL, allow=max(2, int(1e-4 * n)), coverage=cover,
+                             names=("numpy", "gl"))
+    assert strict.passed, format_report(strict)
+    default = compare_results(a, b, TRACE_TOL, coverage=cover, names=("numpy", "gl"))
+    assert default.passed, format_report(default)
 
 
 def test_compare_tool_on_a_trace(tmp_path, gl):

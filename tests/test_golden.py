@@ -443,3 +443,40 @@ def test_labels_errors_and_bad_keys(tmp_path, monkeypatch):
     assert "missing.trace not found" in s
     assert "frame.9: the trace presents 2 frame(s)" in s
     assert not run.ok
+
+
+def test_alpha_key_says_what_is_compared(tmp_path):
+    """``alpha = true`` (and a file that does not say) compares RGBA, as before;
+    ``alpha = false`` compares what the screen showed: an alpha-only change passes, the
+    golden PNG is RGB, and a new trace added with --update says ``alpha = false``."""
+    text = ('["rgba.trace"]\nalpha = true\nframe.last = { mode = "exact" }\n'
+            '["rgb.trace"]\nalpha = false\nframe.last = { mode = "exact" }\n'
+            '["old.trace"]\nframe.last = { mode = "exact" }\n'
+            '["mixed.trace"]\nalpha = false\nframe.0 = { mode = "exact", alpha = true }\n'
+            'frame.1 = { mode = "max_abs", limit = 0 }\n')
+    (tmp_path / "expectations.toml").write_text(text)
+    ex = Expectations.load(str(tmp_path))
+    assert [e.alpha for e in ex.entries("rgba.trace")] == [True]
+    assert [e.alpha for e in ex.entries("rgb.trace")] == [False]
+    assert [e.alpha for e in ex.entries("old.trace")] == [True]
+    assert [e.alpha for e in ex.entries("mixed.trace")] == [True, False]
+    pic = img(value=(10, 20, 30, 64))
+    other_alpha = img(value=(10, 20, 30, 200))
+    for name in ("rgba.trace", "rgb.trace", "old.trace"):
+        e = ex.entries(name)[0]
+        ex.record(e, pic)
+        ok = golden.check_image(e, other_alpha).status
+        assert ok == ("pass" if name == "rgb.trace" else "fail"), name
+        assert golden.check_image(e, pic).status == "pass"
+        assert golden.check_image(e, img(value=(11, 20, 30, 64))).status == "fail"
+    from PIL import Image
+    assert Image.open(ex.entries("rgb.trace")[0].golden).mode == "RGB"
+    assert Image.open(ex.entries("rgba.trace")[0].golden).mode == "RGBA"
+    m = ex.entries("mixed.trace")[1]                  # max_abs, RGB only
+    ex.record(m, pic)
+    assert golden.check_image(m, other_alpha).status == "pass"
+    ex.add_trace("new.trace")
+    ex.save()
+    assert '["new.trace"]\nalpha = false\n' in (tmp_path / "expectations.toml").read_text()
+    with pytest.raises(ExpectationsError, match="alpha must be true or false"):
+        Expectations(str(tmp_path), '["a.trace"]\nalpha = "no"\n')

@@ -271,8 +271,27 @@ def test_statement_limit_and_flag():
     with pytest.raises(TraceError) as ei:
         execute(src, max_statements=500)
     d = ei.value.diagnostics[0]
-    assert d.span.line in (2, 3) and "--max-statements" in d.message
+    assert d.span.line == 2 and "--max-statements" in d.message      # the while, not its body
     assert var(src, max_statements=5000) == 1000
+
+
+@pytest.mark.parametrize("src, line, col", [
+    # the runaway loop is named at its own statement, whichever body statement crossed
+    ("int x = 0;\nfor (;;)\n{\n  x = x + 1;\n}\n", 2, 1),
+    ("int x = 0;\nwhile (1) {\n  if (x > 3) { x = 0; }\n  x = x + 1;\n}\n", 2, 1),
+    # the innermost loop running: the inner one here
+    ("int x = 0;\nfor (int i = 0; i < 3; i++) {\n  while (x >= 0) {\n    x++;\n  }\n}\n", 3, 3),
+    # a loop inside a function: still the loop
+    ("void Spin() {\n  for (;;) { }\n}\nSpin();\n", 2, 3),
+    # recursion without a loop, stopped by the statement limit: the call that went deepest
+    ("int F(int n)\n{\n  int k = n;\n  return F(n + 1);\n}\nF(0);\n", 4, 10),
+])
+def test_statement_limit_names_the_loop(src, line, col):
+    with pytest.raises(TraceError) as ei:
+        execute(src, max_statements=200, max_call_depth=10_000)
+    d = ei.value.diagnostics[0]
+    assert "statement limit of 200" in d.message
+    assert (d.span.line, d.span.col) == (line, col), d.format()
 
 
 # ---------------------------------------------------------------- control flow, scopes

@@ -5,7 +5,7 @@ contract prescribes (TRACE_LANGUAGE.md §1, §6) when the command line runs it:
   under the column, no traceback, no output file;
 * API warnings -- the trace runs (exit 0, image written) with a ``warning:`` at the call;
   ``--strict`` makes it an error (exit 1);
-* the empty file -- success, a cleared 256x256 (0,0,0,0) PNG.
+* the empty file -- success, a cleared 256x256 (0,0,0) PNG.
 
 Static errors must also fail ``tracevm check``; run-time errors (limits, division by zero,
 a missing image) are ``run``'s alone, so ``check`` accepts those files (contract §1).
@@ -67,8 +67,8 @@ EXPECT = {
     # ---- run-time errors and limits (contract §6)
     "gl_division_by_zero": Expect("runtime", (4,), "division by zero"),
     "d3d_index_out_of_range": Expect("runtime", (5,), "index 4 is out of range for an array of 4"),
-    # the loop body or the loop itself, whichever statement crosses the limit
-    "d3d_endless_loop": Expect("runtime", (8, 9, 10), "statement limit of 100,000",
+    # reported at the loop that ran away, not at the statement of its body that crossed it
+    "d3d_endless_loop": Expect("runtime", (8,), "statement limit of 100,000",
                                ("--max-statements", "100000")),
     "gl_endless_recursion": Expect("runtime", (6,), "call depth limit of 200"),
     "gl_texture_too_big": Expect("runtime", (5,), "--max-texture-size"),
@@ -214,8 +214,8 @@ def test_corpus_run(name, outcomes):
         assert r.returncode == 0, r.stderr
         assert r.stderr == ""
         img = np.asarray(Image.open(o.out))
-        assert img.shape == (256, 256, 4) and img.dtype == np.uint8
-        assert not img.any(), "the empty trace must write the cleared (0,0,0,0) framebuffer"
+        assert img.shape == (256, 256, 3) and img.dtype == np.uint8
+        assert not img.any(), "the empty trace must write the cleared (0,0,0) screen"
 
 
 def test_check_rejects_every_static_error(outcomes):

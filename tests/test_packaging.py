@@ -88,9 +88,9 @@ def test_installed_console_script_checks_and_runs(installed, tmp_path):
                        env=env, capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     img = np.asarray(Image.open(tmp_path / "tri.png"))
-    assert img.shape == (16, 16, 4)
-    assert tuple(img[0, 0]) == (255, 255, 0, 255)        # top-left: inside the triangle
-    assert tuple(img[15, 15]) == (0, 0, 64, 255)         # bottom-right: the clear colour
+    assert img.shape == (16, 16, 3)      # RGB: what the screen showed
+    assert tuple(img[0, 0]) == (255, 255, 0)        # top-left: inside the triangle
+    assert tuple(img[15, 15]) == (0, 0, 64)         # bottom-right: the clear colour
     (tmp_path / "bad.trace").write_text("glBegin(GL_TRIANGLES)\n")
     r = subprocess.run([str(exe), "check", "bad.trace"], cwd=tmp_path, env=env, capture_output=True, text=True)
     assert r.returncode == 1 and "bad.trace:1:" in r.stderr and "Traceback" not in r.stderr

@@ -111,14 +111,16 @@ def _write_atomic(path: Path, writer) -> None:
             tmp.unlink()
 
 
-def write_output(out: Path, result) -> None:
+def write_output(out: Path, result, alpha: bool = False) -> None:
+    """``-o``: the last frame as PNG, or every frame as GIF / APNG; opaque RGB (what the
+    screen showed) unless ``alpha``."""
     from .output import write_image, write_animation
     suffix = out.suffix.lower()
     if suffix == ".png":
-        _write_atomic(out, lambda p: write_image(p, result.image))
+        _write_atomic(out, lambda p: write_image(p, result.image, alpha=alpha))
     elif suffix in (".gif", ".apng"):
         frames = result.frames or [result.image]
-        _write_atomic(out, lambda p: write_animation(p, frames, suffix))
+        _write_atomic(out, lambda p: write_animation(p, frames, suffix, alpha=alpha))
     else:
         raise ValueError(f"unknown output type '{out.suffix}' (use .png, .gif or .apng)")
 
@@ -140,7 +142,7 @@ def cmd_run(args) -> int:
         except (CallSetError, OSError) as e:
             print(f"tracevm: error: --snapshot: {e}", file=sys.stderr)
             return 2
-        snap = observer = SnapshotWriter(cs, args.snapshot[1])
+        snap = observer = SnapshotWriter(cs, args.snapshot[1], alpha=args.alpha)
     try:
         result = api.run(trace, observer=observer, **run_kwargs(args))
     except TraceError as e:
@@ -150,13 +152,13 @@ def cmd_run(args) -> int:
         print(f"tracevm: {args.trace}: {result.call_count} calls, {result.draw_count} draws, "
               f"{len(result.frames)} frame(s); renderer: {result.renderer}", file=sys.stderr)
     if out is not None:
-        write_output(out, result)
+        write_output(out, result, alpha=args.alpha)
     if args.frames:
         from .output import write_image
         d = Path(args.frames)
         d.mkdir(parents=True, exist_ok=True)
         for i, f in enumerate(result.frames or [result.image]):
-            _write_atomic(d / f"frame_{i:04d}.png", lambda p, f=f: write_image(p, f))
+            _write_atomic(d / f"frame_{i:04d}.png", lambda p, f=f: write_image(p, f, alpha=args.alpha))
     return 0
 
 
@@ -207,6 +209,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("-o", "--output", metavar="OUT", help="OUT.png (last frame), OUT.gif or OUT.apng (all frames)")
     r.add_argument("--frames", metavar="DIR", help="write every presented frame as DIR/frame_NNNN.png")
     r.add_argument("--snapshot", nargs=2, metavar=("CALLSET", "DIR"), help="an image after each selected call")
+    r.add_argument("--alpha", action="store_true",
+                   help="keep the framebuffer's alpha in the images (RGBA; default: the RGB the screen showed)")
     r.add_argument("-v", "--verbose", action="store_true", help="report calls, draws and the renderer")
     add_run_arguments(r)
     r.set_defaults(func=cmd_run)

@@ -1,27 +1,159 @@
-"""Writing frames: 8-bit RGBA PNG (no gamma chunk: D3D6/GL 1.x values are display-referred
-8-bit, ecosystem notes §5), animated GIF and APNG."""
+"""Writing frames: 8-bit PNG (no gamma chunk: D3D6/GL 1.x values are display-referred
+8-bit, ecosystem notes §5), animated GIF and APNG.
+
+What is written is what the screen showed: after ``Present`` / ``SwapBuffers`` a display
+scans out RGB and ignores the framebuffer's alpha, so frames go out as opaque RGB unless
+the caller asks for the alpha channel (``alpha=True``, ``tracevm run --alpha``).
+
+The animation containers are assembled here rather than by Pillow's multi-frame writers,
+because those merge identical consecutive frames into one longer frame (Pillow
+``GifImagePlugin._write_multiple_frames`` and its APNG counterpart): a trace that presents
+48 frames must give an animation of 48 frames. Pillow still encodes every single frame
+(palette quantisation and LZW for GIF, filtering and deflate for PNG); only the frame
+sequence is ours (GIF89a spec §§18-26; APNG spec, acTL/fcTL/fdAT).
+"""
 from __future__ import annotations
 
-from pathlib import Path
+import io
+import struct
+import zlib
 
 import numpy as np
 from PIL import Image
 
 
-def write_image(path, image: np.ndarray) -> None:
-    """Write an (H, W, 4) uint8 frame, top row first, as an RGBA PNG."""
-    Image.fromarray(np.ascontiguousarray(image, dtype=np.uint8), "RGBA").save(path, format="PNG")
+def screen_pixels(image: np.ndarray, alpha: bool = False) -> np.ndarray:
+    """The (H, W, 3) uint8 RGB a display showed for an (H, W, 4) uint8 frame, or the
+    frame itself (H, W, 4) with ``alpha``."""
+    a = np.ascontiguousarray(image, dtype=np.uint8)
+    return a if alpha else np.ascontiguousarray(a[..., :3])
 
 
-def write_animation(path, frames: list, suffix: str, fps: float = 24.0) -> None:
-    """Write frames as a looping GIF (colour-quantised: GIF holds 256 colours and 1-bit
-    alpha) or a lossless APNG."""
-    ims = [Image.fromarray(np.ascontiguousarray(f, dtype=np.uint8), "RGBA") for f in frames]
+def _pil(image: np.ndarray, alpha: bool) -> Image.Image:
+    px = screen_pixels(image, alpha)
+    return Image.fromarray(px, "RGBA" if alpha else "RGB")
+
+
+def write_image(path, image: np.ndarray, alpha: bool = False) -> None:
+    """Write an (H, W, 4) uint8 frame, top row first, as an RGB PNG (RGBA with ``alpha``)."""
+    _pil(image, alpha).save(path, format="PNG")
+
+
+def write_animation(path, frames: list, suffix: str, fps: float = 24.0,
+                    alpha: bool = False) -> None:
+    """Write every frame, identical neighbours included, as a looping GIF (palette
+    quantised, 256 colours; GIF has only 1-bit transparency, so it is always RGB) or a
+    lossless APNG (RGB, or RGBA with ``alpha``)."""
     ms = int(round(1000 / fps))
-    if suffix == ".apng":
-        ims[0].save(path, format="PNG", save_all=True, append_images=ims[1:], duration=ms, loop=0)
+    with open(path, "wb") as f:
+        if suffix == ".apng":
+            f.write(_apng_bytes([_pil(fr, alpha) for fr in frames], ms))
+        else:
+            f.write(_gif_bytes([_pil(fr, False) for fr in frames], ms))
+
+
+# ------------------------------------------------------------------ APNG
+
+_PNG_SIG = b"\x89PNG\r\n\x1a\n"
+
+
+def _png_chunks(data: bytes):
+    """(type, payload) of each chunk of a PNG byte string."""
+    if not data.startswith(_PNG_SIG):
+        raise ValueError("not a PNG")
+    pos = len(_PNG_SIG)
+    while pos + 8 <= len(data):
+        n, kind = struct.unpack(">I4s", data[pos:pos + 8])
+        yield kind, data[pos + 8:pos + 8 + n]
+        pos += 12 + n
+
+
+def _chunk(kind: bytes, payload: bytes) -> bytes:
+    return (struct.pack(">I", len(payload)) + kind + payload
+            + struct.pack(">I", zlib.crc32(kind + payload) & 0xFFFFFFFF))
+
+
+def _apng_bytes(ims: list, ms: int) -> bytes:
+    """An APNG of full frames: each frame is a whole-canvas fcTL (dispose NONE, blend
+    SOURCE: it replaces the canvas, alpha included) followed by that frame's image data;
+    frame 0 is also the default image (its IDAT)."""
+    w, h = ims[0].size
+    out = [_PNG_SIG]
+    seq = 0
+    for i, im in enumerate(ims):
+        buf = io.BytesIO()
+        im.save(buf, format="PNG")
+        chunks = list(_png_chunks(buf.getvalue()))
+        if i == 0:
+            out.append(_chunk(b"IHDR", next(p for k, p in chunks if k == b"IHDR")))
+            out.append(_chunk(b"acTL", struct.pack(">II", len(ims), 0)))   # 0: loop forever
+        out.append(_chunk(b"fcTL", struct.pack(">IIIIIHHBB", seq, w, h, 0, 0, ms, 1000, 0, 0)))
+        seq += 1
+        for kind, payload in chunks:
+            if kind != b"IDAT":
+                continue
+            if i == 0:
+                out.append(_chunk(b"IDAT", payload))
+            else:
+                out.append(_chunk(b"fdAT", struct.pack(">I", seq) + payload))
+                seq += 1
+    out.append(_chunk(b"IEND", b""))
+    return b"".join(out)
+
+
+# ------------------------------------------------------------------ GIF
+
+
+def _gif_image_block(data: bytes) -> tuple:
+    """Split a single-image GIF (as Pillow writes it) into the colour table bytes, the
+    descriptor's flags for it (table size bits, and the interlace bit: Pillow interlaces
+    images of 16 rows and more), and the LZW minimum code size with the data sub-blocks."""
+    if data[:6] not in (b"GIF87a", b"GIF89a"):
+        raise ValueError("not a GIF")
+    flags = data[10]
+    pos = 13
+    gct = b""
+    if flags & 0x80:
+        gct = data[pos:pos + 3 * (2 << (flags & 7))]
+        pos += len(gct)
+    while data[pos] == 0x21:                     # extension blocks: skip them
+        pos += 2
+        while data[pos]:
+            pos += data[pos] + 1
+        pos += 1
+    if data[pos] != 0x2C:
+        raise ValueError("GIF without an image descriptor")
+    iflags = data[pos + 9]
+    pos += 10
+    if iflags & 0x80:                            # a local table wins over the global one
+        table = data[pos:pos + 3 * (2 << (iflags & 7))]
+        bits = iflags & 7
+        pos += len(table)
     else:
-        # GIF has no real alpha: composite over black as the framebuffer is shown.
-        rgb = [im.convert("RGB") for im in ims]
-        rgb[0].save(path, format="GIF", save_all=True, append_images=rgb[1:], duration=ms, loop=0,
-                    optimize=False, disposal=1)
+        table, bits = gct, flags & 7
+    bits |= iflags & 0x40
+    start = pos
+    pos += 1                                     # LZW minimum code size
+    while data[pos]:
+        pos += data[pos] + 1
+    return table, bits, data[start:pos + 1]
+
+
+def _gif_bytes(ims: list, ms: int) -> bytes:
+    """A looping GIF89a with one image per frame, each with its own colour table, a
+    graphic control extension holding the delay (1/100 s), and disposal 1 (leave in
+    place: every frame covers the whole screen anyway)."""
+    w, h = ims[0].size
+    out = [b"GIF89a", struct.pack("<HHBBB", w, h, 0x70, 0, 0),   # no global table
+           b"\x21\xff\x0bNETSCAPE2.0\x03\x01\x00\x00\x00"]       # loop forever
+    delay = max(1, int(round(ms / 10)))
+    for im in ims:
+        buf = io.BytesIO()
+        im.save(buf, format="GIF")
+        table, bits, lzw = _gif_image_block(buf.getvalue())
+        out.append(b"\x21\xf9\x04" + struct.pack("<BHB", 1 << 2, delay, 0) + b"\x00")
+        out.append(b"\x2c" + struct.pack("<HHHHB", 0, 0, w, h, 0x80 | bits))
+        out.append(table)
+        out.append(lzw)
+    out.append(b"\x3b")
+    return b"".join(out)

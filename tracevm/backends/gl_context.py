@@ -6,8 +6,9 @@ PyOpenGL binds its function pointers to one window-system platform, chosen from
 therefore decides the platform *before* it imports OpenGL (by probing libEGL / libOSMesa
 with plain ctypes) and sets ``PYOPENGL_PLATFORM`` itself. Importing ``OpenGL`` anywhere
 else first (without ``PYOPENGL_PLATFORM=egl`` or ``=osmesa`` in the environment) fixes the
-process to the default GLX platform, which has no headless context: the gl backend then
-reports itself unavailable with that reason.
+process to the default platform: with PyOpenGL 3.1 that is GLX, which has no headless
+context, and the gl backend then reports itself unavailable with that reason; PyOpenGL 4's
+default ``LinuxPlatform`` carries EGL too, and the backend uses it.
 
 Mesa picks its gallium driver from ``GALLIUM_DRIVER`` when a display (EGL) or the first
 context (OSMesa) is created; ``driver`` sets it then. An EGL display can be re-opened with
@@ -93,16 +94,26 @@ def _probe_osmesa() -> tuple[bool, str]:
 
 def _imported_platform() -> Optional[str]:
     """The platform PyOpenGL is already bound to in this process, or None if it has not
-    been imported. Returns "other:NAME" for a platform without headless contexts."""
+    been imported. Returns "other:NAME" for a platform without headless contexts.
+
+    PyOpenGL 3.1 binds one window system per process (``EGLPlatform``, ``GLXPlatform``,
+    ``OSMesaPlatform``). PyOpenGL 4 serves ``linux``, ``glx``, ``egl``, ``x11`` and
+    ``wayland`` alike with one ``LinuxPlatform`` that loads GLX and EGL side by side and
+    asks each which one owns the current context (its ``OpenGL/platform/linux.py``), so a
+    process bound to it can still make an EGL surfaceless context current, whoever
+    imported OpenGL first."""
     if "OpenGL.platform" not in sys.modules:
         return None
     from OpenGL import platform as glplatform  # noqa: already imported, costs nothing
-    cls = type(glplatform.PLATFORM).__name__.lower()
-    if "egl" in cls:
-        return "egl"
-    if "osmesa" in cls:
+    plat = glplatform.PLATFORM
+    cls = type(plat).__name__
+    if "osmesa" in cls.lower():
         return "osmesa"
-    return "other:" + type(glplatform.PLATFORM).__name__
+    if "egl" in cls.lower():
+        return "egl"
+    if cls == "LinuxPlatform" and getattr(plat, "EGL", None) is not None:
+        return "egl"
+    return "other:" + cls
 
 
 def choose_platform(platform: str = "auto") -> tuple[Optional[str], str]:
@@ -149,14 +160,24 @@ def _import_gl(platform: str):
             os.environ.setdefault("EGL_PLATFORM", "surfaceless")
     try:
         import OpenGL
+        # Per-call glGetError checks cost more than the calls; the backend checks once per
+        # command instead (GLBackend._check), so ERROR_CHECKING goes off -- but only while
+        # it still counts, and never where PyOpenGL would warn. PyOpenGL 4 copies its flags
+        # when the first API namespace is imported (module OpenGL._configflags) and warns
+        # about a later assignment, so the flag is set before OpenGL.EGL. PyOpenGL 3.1's
+        # EGL wrappers need the error checker (raw/EGL/_errors.py defines
+        # _error_checker only with ERROR_CHECKING on), so there it is set after OpenGL.EGL
+        # and before OpenGL.GL, as 3.1 allows. Once someone else imported OpenGL.GL, their
+        # setting stays; the backend works with either.
+        new_flags = int(str(getattr(OpenGL, "__version__", "3")).split(".")[0]) >= 4
+        if new_flags and "OpenGL._configflags" not in sys.modules:
+            OpenGL.ERROR_CHECKING = False
         # The window-system module first: PyOpenGL's EGL wrappers need its error checker.
         if platform == "egl":
             import OpenGL.EGL  # noqa: F401
         else:
             import OpenGL.osmesa  # noqa: F401
-        if "OpenGL.GL" not in sys.modules:
-            # Per-call glGetError checks cost more than the calls; the backend checks once
-            # per command instead (GLBackend._check).
+        if not new_flags and "OpenGL.GL" not in sys.modules:
             OpenGL.ERROR_CHECKING = False
         import OpenGL.GL as GL
     except Exception as exc:  # ImportError, or PyOpenGL failing to load the library

@@ -99,6 +99,8 @@ class Interpreter:
         self.statements = 0
         self.depth = 0
         self._call_span: Optional[Span] = None
+        self._loops: list[Span] = []    # spans of the loops running, innermost last
+        self._calls: list[Span] = []    # spans of the user-function calls running
         self._define_stack: list[str] = []
         for item in program.items:
             if isinstance(item, ast.FunctionDef):
@@ -126,8 +128,11 @@ class Interpreter:
     def _tick(self, span: Span) -> None:
         self.statements += 1
         if self.statements > self.limits.max_statements:
+            # Name what ran away -- the innermost loop running, else the deepest call of a
+            # recursion -- not whichever statement of its body happened to cross the limit.
+            where = self._loops[-1] if self._loops else (self._calls[-1] if self._calls else span)
             raise error(f"statement limit of {self.limits.max_statements:,} executed statements "
-                        f"reached (an endless loop?); raise it with --max-statements", span)
+                        f"reached (an endless loop?); raise it with --max-statements", where)
 
     def exec(self, st, scope: Scope) -> None:
         self._tick(st.span)
@@ -155,15 +160,23 @@ class Interpreter:
             inner = Scope(scope)
             if st.init is not None:
                 self.exec(st.init, inner)
-            while st.cond is None or truthy(self.eval(st.cond, inner)):
-                self.exec(st.body, inner)
-                if st.step is not None:
-                    self.eval(st.step, inner)
-                self._tick(st.span)
+            self._loops.append(st.span)
+            try:
+                while st.cond is None or truthy(self.eval(st.cond, inner)):
+                    self.exec(st.body, inner)
+                    if st.step is not None:
+                        self.eval(st.step, inner)
+                    self._tick(st.span)
+            finally:
+                self._loops.pop()
         elif t is ast.While:
-            while truthy(self.eval(st.cond, scope)):
-                self.exec(st.body, scope)
-                self._tick(st.span)
+            self._loops.append(st.span)
+            try:
+                while truthy(self.eval(st.cond, scope)):
+                    self.exec(st.body, scope)
+                    self._tick(st.span)
+            finally:
+                self._loops.pop()
         elif t is ast.Return:
             raise _Return(None if st.value is None else deref(self.eval(st.value, scope)))
         elif t is ast.Define:
@@ -501,6 +514,7 @@ class Interpreter:
             local.vars[p.name] = cast_value(ctype, deref(v)) if ctype else deref(v)
             if ctype:
                 local.types[p.name] = ctype
+        self._calls.append(e.span)
         try:
             for s in fn.body.body:
                 self.exec(s, local)
@@ -509,6 +523,7 @@ class Interpreter:
             result = 0 if r.value is None else r.value
         finally:
             self.depth -= 1
+            self._calls.pop()
         return result
 
     def _method(self, e: ast.MethodCall, scope: Scope):

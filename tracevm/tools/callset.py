@@ -177,21 +177,23 @@ def _parse_range(tok: str) -> CallRange:
 class SnapshotWriter:
     """Observer for ``run --snapshot CALLSET DIR``: writes the colour buffer after every
     selected call as ``DIR/call_NNNNNN.png`` (apitrace's dump-images names images by call
-    number too), and each frame a ``frame`` range selects as ``DIR/frame_NNNN.png``.
-    ``written`` lists the paths in order."""
+    number too), and each frame a ``frame`` range selects as ``DIR/frame_NNNN.png``:
+    opaque RGB, as the screen showed it, or RGBA with ``alpha``. ``written`` lists the
+    paths in order."""
 
-    def __init__(self, callset: CallSet, out_dir: str):
+    def __init__(self, callset: CallSet, out_dir: str, alpha: bool = False):
         self.callset = callset
+        self.alpha = alpha
         self.out_dir = out_dir
         self.written: list = []
         self._draw_call: Optional[int] = None
         os.makedirs(out_dir, exist_ok=True)
 
     def _save(self, name, img):
-        from .imagecmp import save_png  # local: keeps the call-set parser import-light
+        from ..output import write_image  # local: keeps the call-set parser import-light
 
         path = os.path.join(self.out_dir, name)
-        save_png(path, img)
+        write_image(path, img, alpha=self.alpha)
         self.written.append(path)
 
     def on_draw(self, call_no, draw, device):

@@ -40,8 +40,8 @@ EXPECTATIONS_NAME = "expectations.toml"
 GOLDEN_DIR = "golden"
 DEFAULT_OUTPUT = "tracevm-test-output"
 
-_TRACE_KEYS = {"skip", "broken", "size", "backend", "frame", "call"}
-_ENTRY_KEYS = {"mode", "sha256", "limit", "max_pixels", "golden", "skip", "broken"}
+_TRACE_KEYS = {"skip", "broken", "size", "backend", "alpha", "frame", "call"}
+_ENTRY_KEYS = {"mode", "sha256", "limit", "max_pixels", "golden", "skip", "broken", "alpha"}
 
 
 class ExpectationsError(ValueError):
@@ -58,7 +58,9 @@ class Entry:
     trace: the trace's name in the file (relative to ``folder``). key: ``"frame.last"``,
     ``"frame.N"`` or ``"call.N"``. mode: ``exact`` / ``max_abs`` / ``rms``.
     sha256: recorded hash (exact). limit / max_pixels: tolerances. skip / broken: reasons
-    (an entry inherits the trace's). golden: absolute path of the golden PNG.
+    (an entry inherits the trace's). golden: absolute path of the golden PNG. alpha: compare
+    the framebuffer's alpha too (True: RGBA, the meaning of a file that does not say), or
+    only what the screen showed (False: alpha is taken as 255 in the render and the golden).
     """
 
     folder: str
@@ -71,6 +73,16 @@ class Entry:
     skip: Optional[str] = None
     broken: Optional[str] = None
     golden: str = ""
+    alpha: bool = True
+
+    def view(self, image: np.ndarray) -> np.ndarray:
+        """The part of a rendered (H, W, 4) frame this entry compares: the frame itself, or
+        with ``alpha = false`` the frame made opaque (alpha 255), as the screen showed it."""
+        if self.alpha:
+            return image
+        out = np.array(image, dtype=np.uint8, copy=True)
+        out[..., 3] = 255
+        return out
 
     @property
     def trace_path(self) -> str:
@@ -166,6 +178,8 @@ class Expectations:
             for k in ("skip", "broken", "backend", "size"):
                 if k in tbl and not isinstance(tbl[k], str):
                     raise self._err(f"[{trace!r}].{k} must be a string")
+            if "alpha" in tbl and not isinstance(tbl["alpha"], bool):
+                raise self._err(f"[{trace!r}].alpha must be true or false")
             if "size" in tbl:
                 try:
                     parse_size(tbl["size"])
@@ -196,6 +210,8 @@ class Expectations:
         mode = ent.get("mode", "exact")
         if mode not in imagecmp.MODES:
             raise self._err(f"{where}: mode {mode!r} is not one of {', '.join(imagecmp.MODES)}")
+        if "alpha" in ent and not isinstance(ent["alpha"], bool):
+            raise self._err(f"{where}: alpha must be true or false")
         if "limit" in ent and not isinstance(ent["limit"], (int, float)):
             raise self._err(f"{where}: limit must be a number")
         if "max_pixels" in ent and (not isinstance(ent["max_pixels"], int) or ent["max_pixels"] < 0):
@@ -242,6 +258,7 @@ class Expectations:
             skip=_s(ent.get("skip", tbl.get("skip"))),
             broken=_s(ent.get("broken", tbl.get("broken"))),
             golden=os.path.join(self.folder, str(g)) if g else golden_path(self.folder, trace, key),
+            alpha=bool(ent.get("alpha", tbl.get("alpha", True))),
         )
 
     # ---- edits (tomlkit keeps everything else as written)
@@ -257,6 +274,8 @@ class Expectations:
             self.doc.add(tomlkit.comment("`tracevm test DIR --update` rewrites sha256 values and golden/*.png in place."))
             self.doc.add(tomlkit.nl())
         tbl = tomlkit.table()
+        # New traces say what they compare: the picture the screen showed, not the alpha.
+        tbl.add("alpha", False)
         kind, idx = key.split(".", 1)
         it = tomlkit.inline_table()
         it["mode"] = mode
@@ -270,6 +289,7 @@ class Expectations:
         ``exact`` the sha256. Returns True if anything changed."""
         import tomlkit
 
+        image = entry.view(image)
         digest = imagecmp.pixel_sha256(image)
         changed = False
         old_png = None
@@ -280,7 +300,7 @@ class Expectations:
                 old_png = None
         if old_png != digest:
             os.makedirs(os.path.dirname(entry.golden), exist_ok=True)
-            imagecmp.save_png(entry.golden, image)
+            imagecmp.save_png(entry.golden, image, alpha=entry.alpha)
             changed = True
         tbl = self.doc[entry.trace]
         kind, idx = entry.key.split(".", 1)
@@ -433,10 +453,11 @@ class Outcome:
 
 def check_image(entry: Entry, image: np.ndarray) -> Outcome:
     """Compare one rendered image with its expectation (no side effects)."""
+    image = entry.view(image)
     expected = None
     if os.path.exists(entry.golden):
         try:
-            expected = imagecmp.load_png(entry.golden)
+            expected = entry.view(imagecmp.load_png(entry.golden))
         except Exception as e:
             return Outcome(entry, "fail", f"cannot read golden {_rel(entry.golden)}: {e}",
                            obtained=image)

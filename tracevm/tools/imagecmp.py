@@ -5,7 +5,9 @@ Rules (docs/TOOLS.md):
 
 * Images are ``(H, W, 4)`` uint8 RGBA, top row first. **All four channels are compared**,
   alpha included (the framebuffer's alpha is part of what a trace produces; tracie's
-  checksum also covers every decoded byte, ecosystem.md §2/§5).
+  checksum also covers every decoded byte, ecosystem.md §2/§5). An expectation with
+  ``alpha = false`` compares what the screen showed: the caller makes both images opaque
+  (``golden.Entry.view``) before they reach this module.
 * ``exact``: sha256 of ``b"<H>x<W>x4:"`` followed by the C-ordered RGBA8 bytes -- the
   decoded pixels plus the shape, never the PNG bytes, so encoder settings do not matter.
 * ``max_abs``: per pixel, the largest absolute channel difference (0-255); the test passes
@@ -48,12 +50,16 @@ def load_png(path: str) -> np.ndarray:
         return np.array(im.convert("RGBA"), dtype=np.uint8)
 
 
-def save_png(path: str, img) -> None:
-    """Write (H, W, 4) uint8 as an 8-bit RGBA PNG without gamma or colour-space chunks
-    (the era's values are display-referred UNORM, ecosystem.md §5)."""
+def save_png(path: str, img, alpha: bool = True) -> None:
+    """Write (H, W, 4) uint8 as an 8-bit RGBA PNG (RGB without ``alpha``) without gamma or
+    colour-space chunks (the era's values are display-referred UNORM, ecosystem.md §5)."""
     from PIL import Image
 
-    Image.fromarray(as_rgba8(img), "RGBA").save(path, format="PNG")
+    a = as_rgba8(img)
+    if alpha:
+        Image.fromarray(a, "RGBA").save(path, format="PNG")
+    else:
+        Image.fromarray(np.ascontiguousarray(a[..., :3]), "RGB").save(path, format="PNG")
 
 
 @dataclass

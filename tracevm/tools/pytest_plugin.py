@@ -177,7 +177,8 @@ def trace_golden(request):
     """Render a trace and check it against its golden; returns the :class:`Outcome`.
 
     ``trace_golden(path, key="frame.last", mode=None, limit=None, max_pixels=0,
-    golden=None, size=None, backend=None)``. With ``mode=None`` the folder's
+    golden=None, size=None, backend=None, alpha=True)``; ``alpha=False`` compares only what
+    the screen showed (RGB). With ``mode=None`` the folder's
     expectations entry for (trace, key) is used if there is one, else ``exact`` against the
     golden PNG (``golden/<stem>.<key>.png`` beside the trace, or ``golden=``). A relative
     ``path`` is tried against the cwd, then the test file's folder. Under
@@ -187,7 +188,7 @@ def trace_golden(request):
     def check(path, key: str = "frame.last", mode: Optional[str] = None,
               limit: Optional[float] = None, max_pixels: int = 0,
               golden_png: Optional[str] = None, size=None, backend: Optional[str] = None,
-              **kw) -> Outcome:
+              alpha: bool = True, **kw) -> Outcome:
         golden_png = kw.pop("golden", golden_png)
         if kw:
             raise TypeError(f"trace_golden: unknown argument(s) {', '.join(kw)}")
@@ -210,7 +211,7 @@ def trace_golden(request):
         else:
             entry = Entry(folder=folder, trace=name, key=key, mode=mode or "exact",
                           limit=limit if limit is not None else (0 if (mode or "exact") != "exact" else None),
-                          max_pixels=max_pixels,
+                          max_pixels=max_pixels, alpha=alpha,
                           golden=os.path.abspath(golden_png) if golden_png else golden.golden_path(folder, name, key))
         if entry.skip is not None:
             pytest.skip(entry.skip)
@@ -224,7 +225,7 @@ def trace_golden(request):
         if entry.mode == "exact" and not entry.sha256 and os.path.exists(entry.golden):
             from .imagecmp import load_png, pixel_sha256
 
-            entry.sha256 = pixel_sha256(load_png(entry.golden))
+            entry.sha256 = pixel_sha256(entry.view(load_png(entry.golden)))
         o = golden.check_image(entry, img)
         if entry.broken is not None:
             o = golden.apply_labels(o)
@@ -241,6 +242,7 @@ def trace_golden(request):
 def _write_golden(entry: Entry, img) -> bool:
     from .imagecmp import load_png, pixel_sha256, save_png
 
+    img = entry.view(img)
     digest = pixel_sha256(img)
     if os.path.exists(entry.golden):
         try:
@@ -249,5 +251,5 @@ def _write_golden(entry: Entry, img) -> bool:
         except Exception:  # unreadable: rewrite
             pass
     os.makedirs(os.path.dirname(entry.golden), exist_ok=True)
-    save_png(entry.golden, img)
+    save_png(entry.golden, img, alpha=entry.alpha)
     return True
