@@ -80,12 +80,14 @@ _DECL_FOLLOW = frozenset({"EQUAL", "SEMICOLON", "COMMA", "LSQB"})
 
 
 class _ParseState:
-    """Per-parse data the token stages leave for error reporting."""
+    """Per-parse data the token stages leave for error reporting. ``line_offset``: lines
+    before the parsed text in its file (a chunk of the fast front end, fastparse.py)."""
 
-    __slots__ = ("name", "recent", "opens", "bad_closer")
+    __slots__ = ("name", "recent", "opens", "bad_closer", "line_offset")
 
-    def __init__(self, name: str):
+    def __init__(self, name: str, line_offset: int = 0):
         self.name = name
+        self.line_offset = line_offset
         self.bad_closer = None                 # (token, message) of an unmatched closer
         self.recent: deque = deque(maxlen=4)   # last tokens handed to the parser
         self.opens: list = []                  # unclosed bracket tokens
@@ -236,7 +238,18 @@ class _PostLex(PostLex):
 
     def process(self, stream):
         st = _tls.state
+        if st.line_offset:
+            stream = _shift_lines(stream, st.line_offset)
         return _type_stage(directive_stage(stream, st.name), st)
+
+
+def _shift_lines(stream, offset: int):
+    """Move every token down by ``offset`` lines: a chunk's tokens get the line numbers
+    they have in the whole file (columns are unchanged: chunks are whole lines)."""
+    for tok in stream:
+        tok.line += offset
+        tok.end_line += offset
+        yield tok
 
 
 _LARK: Optional[Lark] = None
@@ -419,13 +432,14 @@ def _char_error(exc: UnexpectedCharacters, text: str, name: str) -> TraceError:
     return error(f"invalid character {ch!r}", span)
 
 
-def _lark_parse(src: Source) -> Tree:
-    st = _ParseState(src.name)
+def _lark_parse(src: Source, line_offset: int = 0) -> Tree:
+    st = _ParseState(src.name, line_offset)
     old = getattr(_tls, "state", None)
     _tls.state = st
     try:
         return get_lark().parse(src.text)
     except UnexpectedCharacters as exc:
+        exc.line += line_offset
         raise _char_error(exc, src.text, src.name) from None
     except UnexpectedToken as exc:
         raise _token_error(exc, st) from None
@@ -582,10 +596,11 @@ def _type_string(words: list, stars: int, keep_const: bool) -> str:
 class _Builder:
     """Turns one file's lark tree into AST items; handles its ``#include`` lines."""
 
-    def __init__(self, src: Source, ctx: IncludeContext):
+    def __init__(self, src: Source, ctx: IncludeContext, full: bool = False):
         self.src = src
         self.name = src.name
         self.ctx = ctx
+        self.full = full        # include files through the reference parser too
 
     # -------------------------------------------------------------- walk
     def build(self, root: Tree) -> list:
@@ -652,7 +667,8 @@ class _Builder:
         span = self._tspan(tok)
         src = open_include(self.ctx, self.src, tok.value, span)
         self.ctx.note_file(src.name)
-        return _Included(_parse_source(src, self.ctx))
+        parse = _parse_source_full if self.full else _parse_source
+        return _Included(parse(src, self.ctx))
 
     # -------------------------------------------------------------- declarations
     def _decl_head(self, meta, values):
@@ -871,15 +887,49 @@ class _Builder:
 
 
 def _parse_source(src: Source, ctx: IncludeContext) -> list:
-    """Parse one source (and, through the builder, what it includes) into items."""
+    """Parse one source (and, through the builder, what it includes) into items, with the
+    fast front end (:mod:`tracevm.syntax.fastparse`)."""
+    from .fastparse import iter_items
+    return list(iter_items(src, ctx))
+
+
+def _parse_source_full(src: Source, ctx: IncludeContext) -> list:
+    """The reference: the whole source through the LALR parser, then the builder (what
+    :mod:`fastparse` must agree with; tests/test_fastparse.py)."""
     ctx.chain.append(src.path)
     ctx.chain_names.append(src.name)
     try:
         tree = _lark_parse(src)
-        return _Builder(src, ctx).build(tree)
+        return _Builder(src, ctx, full=True).build(tree)
     finally:
         ctx.chain.pop()
         ctx.chain_names.pop()
+
+
+class BuildError(Exception):
+    """A :class:`TraceError` raised while building a chunk's nodes (after its syntax was
+    accepted): the fast front end reports it only if the rest of the file has no syntax
+    error, as the whole-file parser would."""
+
+    def __init__(self, error: TraceError):
+        super().__init__(str(error))
+        self.error = error
+
+
+def parse_chunk(src: Source, ctx: IncludeContext, line_offset: int) -> list:
+    """The items of ``src.text``, a run of whole items whose first line is line
+    ``line_offset + 1`` of the file ``src.name``. Syntax errors raise
+    :class:`TraceError`; errors of the build (literals, includes) :class:`BuildError`."""
+    tree = _lark_parse(src, line_offset)
+    try:
+        return _Builder(src, ctx).build(tree)
+    except TraceError as exc:
+        raise BuildError(exc) from None
+
+
+def syntax_only(src: Source, line_offset: int) -> None:
+    """Parse ``src`` (a chunk, as :func:`parse_chunk`) for its syntax errors only."""
+    _lark_parse(src, line_offset)
 
 
 def _program(src: Source, ctx: IncludeContext) -> ast.Program:
@@ -903,6 +953,26 @@ def parse_text(text: str, filename: str = "<string>", *, base_dir: Path | None =
         text = prepare_text(str(text), filename)
     src = Source(filename, text, Path(base_dir), None)
     return _program(src, IncludeContext(max_depth=max_include_depth))
+
+
+def parse_text_full(text: str, filename: str = "<string>", *, base_dir: Path | None = None,
+                    max_include_depth: int = 32) -> ast.Program:
+    """:func:`parse_text` through the whole-file LALR parser only (the reference the fast
+    front end is tested against)."""
+    filename = str(filename)
+    if base_dir is None:
+        base_dir = Path.cwd() if filename.startswith("<") else Path(filename).parent
+    if isinstance(text, (bytes, bytearray)):
+        text = load_bytes(bytes(text), filename)
+    else:
+        text = prepare_text(str(text), filename)
+    src = Source(filename, text, Path(base_dir), None)
+    ctx = IncludeContext(max_depth=max_include_depth)
+    ctx.note_file(src.name)
+    items = _parse_source_full(src, ctx)
+    lines = src.text.split("\n")
+    span = Span(src.name, 1, 1, len(lines), len(lines[-1]) + 1)
+    return ast.Program(span, tuple(items), tuple(ctx.files))
 
 
 def parse_file(path: str | Path) -> ast.Program:

@@ -1,0 +1,346 @@
+"""The front end for traces of real size: statements one at a time, in bounded memory.
+
+A captured trace is flat: hundreds of thousands of lines, nearly all of them one API call
+with literal arguments (``glTexEnvi(GL_TEXTURE_ENV, GL_COMBINE_RGB, GL_MODULATE);``). Those
+lines go through a *fast path* -- one regular expression for the line, one for its
+arguments -- that builds exactly the AST nodes the grammar would (same classes, same
+spans). Every other line (declarations, loops, functions, directives, casts, anything the
+fast path does not know) is collected into a *chunk* of whole items and handed to the full
+LALR parser (:mod:`tracevm.syntax.parser`), with its line numbers shifted to where the
+chunk sits in the file.
+
+Why this is the same language, not a second one:
+
+* A fast line is a complete top-level item, so chunks start and end at item boundaries,
+  where the LALR parser is in its start state: parsing the chunks one after another gives
+  the items (and the first syntax error) that parsing the whole file would. A pending chunk
+  is "complete" when its last significant character, outside strings and comments and at
+  bracket depth 0, is ``;`` or ``}``, or it ends a directive line; only ``else`` can
+  continue such a statement, so a line starting with ``else`` always joins the chunk.
+* The fast path accepts a line only when every token is one it understands, none is a
+  keyword, type word or unsupported keyword (those the lexer hack or the grammar treat
+  specially), and the shape is ``[recv ->] name ( args ) ;`` with arguments made of
+  numbers, names, ``&name``, strings without escapes, a sign before a number or name, and
+  ``|`` between them. Everything else falls back to the full parser.
+* Diagnostics keep the whole-file parser's precedence: a syntax error anywhere in a file
+  wins over an error found while building nodes (a bad number literal, an include), so
+  after such an error the rest of the file is still scanned for syntax errors before the
+  first one is raised.
+
+``tests/test_fastparse.py`` checks that this front end and the full parser give identical
+ASTs and diagnostics on every trace in ``traces/``, the malformed corpus and a generated
+corpus.
+"""
+from __future__ import annotations
+
+import re
+from typing import Iterator, Optional
+
+from . import ast
+from . import parser as full
+from ..errors import Span, TraceError
+from .preprocess import IncludeContext, Source
+
+# Lines longer than this are left to the full parser (and large initializers to its
+# number runs): the fast path is for call lines.
+_MAX_FAST_LINE = 4096
+
+_IDENT = r"[A-Za-z_][A-Za-z0-9_]*"
+# One call statement on its own line: optional receiver, name, the argument text (no
+# parentheses, braces, brackets, semicolons or comment starts inside), ';', an optional
+# line comment.
+_CALL_LINE = re.compile(
+    r"([ \t]*)(?:(" + _IDENT + r")[ \t]*->[ \t]*)?(" + _IDENT + r")[ \t]*\("
+    r"((?:[^()\[\]{};\"/\\#']|\"[^\"\\\n]*\")*)\)[ \t]*;[ \t]*(?://.*)?\Z")
+# The tokens an argument list may hold, with the whitespace after each.
+_ARG_TOKEN = re.compile(
+    r"[ \t]*(?:(" + _IDENT + r")|(\.?[0-9](?:[eEpP][+-]|[0-9A-Za-z_.])*)|(\"[^\"\\\n]*\")"
+    r"|([-+&|,]))")
+
+_KEYWORDS = frozenset({"if", "else", "while", "for", "return"})
+
+
+def _bad_word(word: str) -> bool:
+    """A word the fast path must not take as a plain name: a grammar keyword, a type word
+    (the lexer hack makes it a TYPENAME) or a C keyword outside the subset."""
+    return word in _KEYWORDS or full.is_type_word(word) or word in full.UNSUPPORTED_KEYWORDS
+
+
+_new = object.__new__
+
+
+def _node(cls, fields: dict):
+    """Build a frozen AST dataclass without its generated ``__init__`` (which goes through
+    ``object.__setattr__`` once per field): the same object, several times cheaper."""
+    o = _new(cls)
+    o.__dict__.update(fields)
+    return o
+
+
+def _span(name, line, c0, c1) -> Span:
+    o = _new(Span)
+    o.__dict__.update({"file": name, "line": line, "col": c0, "end_line": line, "end_col": c1})
+    return o
+
+
+class _NotFast(Exception):
+    """The line is not one the fast path builds; the full parser takes it."""
+
+
+def _parse_args(text: str, base: int, name: str, line: int) -> tuple:
+    """The argument nodes of a fast call line. ``text`` is the text between the
+    parentheses, ``base`` the 1-based column of its first character."""
+    toks = []
+    pos = 0
+    n = len(text)
+    while True:
+        m = _ARG_TOKEN.match(text, pos)
+        if m is None:
+            if text[pos:].strip(" \t"):
+                raise _NotFast
+            break
+        toks.append((m.lastindex, m.group(m.lastindex), m.start(m.lastindex) + base,
+                     m.end(m.lastindex) + base))
+        pos = m.end()
+        if pos >= n:
+            break
+    if not toks:
+        return ()
+    args = []
+    i = 0
+    nt = len(toks)
+    while True:
+        node, i = _parse_or(toks, i, name, line)
+        args.append(node)
+        if i == nt:
+            return tuple(args)
+        kind, val, _, _ = toks[i]
+        if kind != 4 or val != ",":
+            raise _NotFast
+        i += 1
+        if i == nt:
+            raise _NotFast          # `f(a,)`: the grammar has no trailing comma in calls
+
+
+def _parse_or(toks, i, name, line):
+    left, i = _parse_term(toks, i, name, line)
+    while i < len(toks) and toks[i][0] == 4 and toks[i][1] == "|":
+        right, i = _parse_term(toks, i + 1, name, line)
+        left = _node(ast.Binary, {"span": _span(name, line, left.span.col, right.span.end_col),
+                                  "op": "|", "left": left, "right": right})
+    return left, i
+
+
+def _parse_term(toks, i, name, line):
+    if i >= len(toks):
+        raise _NotFast
+    kind, val, c0, c1 = toks[i]
+    if kind == 4:
+        if val in "-+":
+            if i + 1 >= len(toks) or toks[i + 1][0] not in (1, 2):
+                raise _NotFast
+            operand, j = _parse_term(toks, i + 1, name, line)
+            return _node(ast.Unary, {"span": _span(name, line, c0, operand.span.end_col),
+                                     "op": val, "operand": operand}), j
+        if val == "&":
+            if i + 1 >= len(toks) or toks[i + 1][0] != 1:
+                raise _NotFast
+            operand, j = _parse_term(toks, i + 1, name, line)
+            return _node(ast.AddrOf, {"span": _span(name, line, c0, operand.span.end_col),
+                                      "operand": operand}), j
+        raise _NotFast
+    if kind == 1:
+        if _bad_word(val):
+            raise _NotFast
+        return _node(ast.Name, {"span": _span(name, line, c0, c1), "id": val}), i + 1
+    if kind == 2:
+        sp = _span(name, line, c0, c1)
+        return _node(ast.Num, {"span": sp, "value": full.parse_number(val, sp), "text": val}), i + 1
+    # a string; adjacent strings concatenate in the grammar, which the fast path leaves alone
+    if i + 1 < len(toks) and toks[i + 1][0] == 3:
+        raise _NotFast
+    return _node(ast.Str, {"span": _span(name, line, c0, c1), "value": val[1:-1]}), i + 1
+
+
+def fast_statement(line_text: str, name: str, lineno: int):
+    """The :class:`ast.ExprStmt` of a call line the fast path takes, or None."""
+    if len(line_text) > _MAX_FAST_LINE:
+        return None
+    m = _CALL_LINE.match(line_text)
+    if m is None:
+        return None
+    recv, fname = m.group(2), m.group(3)
+    if _bad_word(fname) or (recv is not None and _bad_word(recv)):
+        return None
+    try:
+        args = _parse_args(m.group(4), m.start(4) + 1, name, lineno)
+    except _NotFast:
+        return None
+    start = m.end(1) + 1
+    close = m.end(4) + 2                         # column after ')'
+    semi = line_text.index(";", m.end(4) + 1) + 2  # column after ';'
+    if recv is None:
+        c0 = m.start(3) + 1
+        expr = _node(ast.Call, {"span": _span(name, lineno, start, close), "name": fname,
+                                "args": args, "name_span": _span(name, lineno, c0, c0 + len(fname))})
+    else:
+        c0 = m.start(3) + 1
+        expr = _node(ast.MethodCall, {"span": _span(name, lineno, start, close), "receiver": recv,
+                                      "method": fname, "args": args,
+                                      "method_span": _span(name, lineno, c0, c0 + len(fname))})
+    return _node(ast.ExprStmt, {"span": _span(name, lineno, start, semi), "expr": expr})
+
+
+# ------------------------------------------------------------------ chunk completeness
+
+_SCAN = re.compile(r"\"(?:[^\"\\\n]|\\.)*\"?|//[^\n]*|/\*|\*/|[()\[\]{}]|[^\s\"/()\[\]{}]+|/|\s+")
+
+
+class _Completeness:
+    """Tracks whether the lines collected so far end at an item boundary (module
+    docstring): bracket depth, an open block comment, the last significant character, and
+    whether the last line was a directive (continued by a trailing backslash)."""
+
+    __slots__ = ("depth", "in_comment", "last", "directive", "continued")
+
+    def __init__(self):
+        self.depth = 0
+        self.in_comment = False
+        self.last = ""
+        self.directive = False
+        self.continued = False
+
+    def add(self, line: str) -> None:
+        stripped = line.lstrip(" \t\f\v")
+        if not self.in_comment and not self.continued:
+            self.directive = stripped.startswith("#")
+        self.continued = self.directive and line.rstrip(" \t").endswith("\\")
+        pos = 0
+        n = len(line)
+        while pos < n:
+            if self.in_comment:
+                end = line.find("*/", pos)
+                if end < 0:
+                    return
+                self.in_comment = False
+                pos = end + 2
+                continue
+            m = _SCAN.match(line, pos)
+            if m is None:
+                pos += 1
+                continue
+            tok = m.group()
+            pos = m.end()
+            c = tok[0]
+            if c in " \t\f\v\r\n":
+                continue
+            if tok.startswith("//"):
+                break
+            if tok == "/*":
+                self.in_comment = True
+                continue
+            if c in "([{":
+                self.depth += 1
+            elif c in ")]}":
+                self.depth -= 1
+            self.last = tok[-1]
+
+    @property
+    def complete(self) -> bool:
+        if self.in_comment or self.depth != 0 or self.continued:
+            return False
+        return self.directive or self.last in (";", "}", "")
+
+
+def _starts_with_else(line: str) -> bool:
+    s = line.lstrip(" \t\f\v")
+    return s.startswith("else") and (len(s) == 4 or not (s[4].isalnum() or s[4] == "_"))
+
+
+# ------------------------------------------------------------------ items of one file
+
+#: complete chunks are handed to the parser once they hold this many lines (bounded memory)
+_CHUNK_LINES = 64
+
+
+def iter_items(src: Source, ctx: IncludeContext) -> Iterator:
+    """The top-level items of ``src`` in order (``#include``s spliced in), built as the
+    full parser builds them; raises the :class:`TraceError` the full parser would."""
+    ctx.chain.append(src.path)
+    ctx.chain_names.append(src.name)
+    try:
+        yield from _items(src, ctx)
+    finally:
+        ctx.chain.pop()
+        ctx.chain_names.pop()
+
+
+def _lines(text: str):
+    """(line number, line text without its newline) of ``text``, without a list of all."""
+    pos = 0
+    n = len(text)
+    lineno = 1
+    while pos <= n:
+        end = text.find("\n", pos)
+        if end < 0:
+            if pos < n:
+                yield lineno, pos, n
+            return
+        yield lineno, pos, end
+        pos = end + 1
+        lineno += 1
+
+
+def _items(src: Source, ctx: IncludeContext):
+    text = src.text
+    name = src.name
+    pending_start = None        # text offset of the pending chunk's first line
+    pending_line = 0
+    pending_lines = 0
+    comp: Optional[_Completeness] = None
+    deferred: Optional[TraceError] = None   # a build error waiting for the syntax scan
+
+    def flush(end: int):
+        nonlocal deferred
+        chunk = Source(name, text[pending_start:end], src.base_dir, src.path)
+        if deferred is not None:
+            full.syntax_only(chunk, pending_line - 1)
+            return ()
+        try:
+            return full.parse_chunk(chunk, ctx, pending_line - 1)
+        except full.BuildError as exc:
+            deferred = exc.error
+            return ()
+
+    for lineno, a, b in _lines(text):
+        line = text[a:b]
+        if pending_start is None or (comp.complete and not _starts_with_else(line)
+                                     and pending_lines >= _CHUNK_LINES):
+            if pending_start is not None:
+                yield from flush(a)
+                pending_start = None
+        if pending_start is None or comp.complete:
+            st = bad = None
+            try:
+                st = fast_statement(line, name, lineno)
+            except TraceError as exc:   # a fast line with a bad literal: a build error
+                bad = exc
+            if st is not None or bad is not None:
+                if pending_start is not None:
+                    # the chunk before comes first: its build errors are earlier ones
+                    yield from flush(a)
+                    pending_start = None
+                if deferred is None and bad is not None:
+                    deferred = bad
+                if deferred is None:
+                    yield st
+                continue
+        if pending_start is None:
+            pending_start, pending_line, pending_lines = a, lineno, 0
+            comp = _Completeness()
+        comp.add(line)
+        pending_lines += 1
+    if pending_start is not None:
+        yield from flush(len(text))
+    if deferred is not None:
+        raise deferred
