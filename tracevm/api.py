@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import os
 import sys
-import traceback
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Optional, Union
@@ -32,7 +31,7 @@ from .spec.host import HOST_FUNCTIONS
 from .syntax import ast
 from .syntax.parser import parse_file, parse_text
 
-__all__ = ["Trace", "RunResult", "Limits", "load", "loads", "check", "run", "make_backend"]
+__all__ = ["Trace", "RunResult", "Limits", "load", "loads", "check", "check_file", "run", "make_backend"]
 
 
 @dataclass
@@ -81,6 +80,13 @@ def check(trace: Trace) -> list:
     return check_program(trace.program)[0]
 
 
+def check_file(path: Union[str, Path]) -> list:
+    """:func:`check` of a trace file, read statement by statement (:mod:`tracevm.stream`);
+    syntax errors raise :class:`TraceError`."""
+    from .stream import check_path
+    return check_path(path)[0]
+
+
 def make_backend(name: str = "numpy", *, precision: str = "float32", gl_platform: str = "auto",
                  gl_driver: Optional[str] = None):
     """A renderer by name: ``"numpy"`` (the reference) or ``"gl"`` (the system's OpenGL)."""
@@ -101,7 +107,8 @@ def run(trace: Union[Trace, str, Path], *, size: Optional[tuple] = None, backend
         observer=None, probe=None, gl_platform: str = "auto", gl_driver: Optional[str] = None) -> RunResult:
     """Execute a trace and return its frames.
 
-    trace: a :class:`Trace`, or a path to a trace file.
+    trace: a :class:`Trace`, or a path to a trace file -- read and run statement by
+        statement (:mod:`tracevm.stream`), in memory bounded by what the trace keeps alive.
     size: (width, height) -- replaces the trace's tvRenderTarget (default 256x256).
     backend: "numpy", "gl", or a Backend instance.
     precision: "float32" or "unorm8" (8-bit fixed-point combiners); None keeps a Backend
@@ -111,89 +118,146 @@ def run(trace: Union[Trace, str, Path], *, size: Optional[tuple] = None, backend
     observer: optional object with on_call/on_draw/on_frame methods (see the tools).
     probe: optional :class:`tracevm.pipeline.probe.PixelProbe` (numpy backend).
     """
-    if not isinstance(trace, Trace):
-        trace = load(trace)
+    opts = dict(size=size, backend=backend, precision=precision, strict=strict,
+                limits=limits or Limits(), observer=observer, probe=probe,
+                gl_platform=gl_platform, gl_driver=gl_driver)
     if precision not in (None, "float32", "unorm8"):
         raise error(f"unknown precision '{precision}' (use float32 or unorm8)")
-    limits = limits or Limits()
+    if not isinstance(trace, Trace):
+        from .stream import Restart, run_stream
+        try:
+            return run_stream(Path(trace), _Session, opts)
+        except Restart:
+            trace = load(trace)       # a forward reference: the whole file, as before
     diags, api = check_program(trace.program)
     errors = [d for d in diags if d.severity == "error"]
     if errors:
         raise TraceError(errors)
-    if size is not None:
-        w, h = size
-        if w <= 0 or h <= 0 or max(w, h) > limits.max_target_size:
-            raise error(f"--size {w}x{h} is outside 1..{limits.max_target_size} "
-                        f"(raise the limit with --max-target-size)")
-    if isinstance(backend, str):
-        if backend == "gl" and precision == "unorm8":
-            raise error("--precision unorm8 is a numpy-backend mode; the gl backend computes "
-                        "at its driver's precision")
-        be = make_backend(backend, precision=precision or "float32", gl_platform=gl_platform,
-                          gl_driver=gl_driver)
-    else:
-        be = backend
-        if precision is not None:
-            if hasattr(be, "precision"):
-                be.precision = precision
-            elif precision == "unorm8":
-                raise error(f"--precision unorm8 needs the numpy backend, not "
-                            f"{type(be).__name__}")
-    if probe is not None:
-        if not hasattr(be, "probe"):
-            raise error("pixel probes need the numpy backend")
-        be.probe = probe
-    width, height = size if size is not None else (256, 256)
-    from .device.d3d import D3DDevice
-    from .device.gl import GLDevice
-    from .device.host import Host
-    from .device import d3dx
-
-    dev_cls = D3DDevice if api == "d3d" else GLDevice
-    device = dev_cls(be, width=width, height=height, limits=limits, strict=strict, observer=observer)
-    device.size_locked = size is not None
-    host = Host(device, limits)
-    host_names = set(HOST_FUNCTIONS)
-    api_names = set(registry.FUNCTIONS) - host_names
-    d3dx_names = set(d3d_spec.D3DX_FUNCTIONS)
-
-    def api_call(name, args, node):
-        if name in d3dx_names:
-            return d3dx.call(name, args, node)
-        fn = registry.METHODS.get(name) if isinstance(node, ast.MethodCall) else registry.FUNCTIONS.get(name)
-        return device.dispatch(fn, args, node.span)
-
-    def host_call(name, args, node):
-        device.span = node.span
-        result = host.call(name, args, node)
-        if observer is not None and hasattr(observer, "on_host_call"):
-            observer.on_host_call(name, args, result, node.span)
-        return result
-
-    interp = Interpreter(trace.program, constants={k: c.value for k, c in registry.CONSTANTS.items()},
-                         api_functions=api_names, api_call=api_call, host_functions=host_names,
-                         host_call=host_call, methods=set(registry.METHODS), limits=limits)
-    old_limit = sys.getrecursionlimit()
-    sys.setrecursionlimit(max(old_limit, 20000))
+    session = _Session(api, opts)
     try:
-        interp.run()
-    except TraceError as e:
-        e.warnings = list(device.warnings)
+        session.interp.load_functions(trace.program.items)
+        session.execute(trace.program.items)
+    except BaseException:
+        session.close()
         raise
-    except MemoryError:
-        raise error("out of memory while running the trace", device.span)
-    except Exception as e:  # never a traceback for a user's trace (contract §1)
-        if os.environ.get("TRACEVM_DEBUG"):
+    session.finish_backend()
+    return session.result()
+
+
+class _Session:
+    """One run's device, host and interpreter (both the batch and the streaming driver)."""
+
+    def __init__(self, api: Optional[str], opts: dict):
+        size, backend, precision = opts["size"], opts["backend"], opts["precision"]
+        limits = opts["limits"]
+        self.api = api
+        if size is not None:
+            w, h = size
+            if w <= 0 or h <= 0 or max(w, h) > limits.max_target_size:
+                raise error(f"--size {w}x{h} is outside 1..{limits.max_target_size} "
+                            f"(raise the limit with --max-target-size)")
+        if isinstance(backend, str):
+            if backend == "gl" and precision == "unorm8":
+                raise error("--precision unorm8 is a numpy-backend mode; the gl backend computes "
+                            "at its driver's precision")
+            be = make_backend(backend, precision=precision or "float32",
+                              gl_platform=opts["gl_platform"], gl_driver=opts["gl_driver"])
+        else:
+            be = backend
+            if precision is not None:
+                if hasattr(be, "precision"):
+                    be.precision = precision
+                elif precision == "unorm8":
+                    raise error(f"--precision unorm8 needs the numpy backend, not "
+                                f"{type(be).__name__}")
+        self.backend, self.owns_backend = be, isinstance(backend, str)
+        probe = opts["probe"]
+        if probe is not None:
+            if not hasattr(be, "probe"):
+                raise error("pixel probes need the numpy backend")
+            be.probe = probe
+        width, height = size if size is not None else (256, 256)
+        if api == "d3d":
+            from .device.d3d import D3DDevice as dev_cls
+        else:
+            from .device.gl import GLDevice as dev_cls
+        from .device.host import Host
+        from .device import d3dx
+
+        observer = opts["observer"]
+        device = dev_cls(be, width=width, height=height, limits=limits, strict=opts["strict"],
+                         observer=observer)
+        device.size_locked = size is not None
+        self.device = device
+        host = Host(device, limits)
+        host_names = set(HOST_FUNCTIONS)
+        api_names = set(registry.FUNCTIONS) - host_names
+        d3dx_names = set(d3d_spec.D3DX_FUNCTIONS)
+        methods = registry.METHODS
+        functions = registry.FUNCTIONS
+
+        def api_call(name, args, node):
+            if name in d3dx_names:
+                return d3dx.call(name, args, node)
+            fn = methods.get(name) if isinstance(node, ast.MethodCall) else functions.get(name)
+            return device.dispatch(fn, args, node.span)
+
+        def host_call(name, args, node):
+            device.span = node.span
+            result = host.call(name, args, node)
+            if observer is not None and hasattr(observer, "on_host_call"):
+                observer.on_host_call(name, args, result, node.span)
+            return result
+
+        self.interp = Interpreter(ast.Program(None, (), ()),
+                                  constants=_constant_values(), api_functions=api_names,
+                                  api_call=api_call, host_functions=host_names,
+                                  host_call=host_call, methods=set(methods), limits=limits)
+
+    def execute(self, items) -> bool:
+        """Run ``items`` (an iterable); False once the trace has ended (a top-level
+        ``return``). Errors as :class:`TraceError`, like :meth:`Interpreter.run`."""
+        device = self.device
+        old_limit = sys.getrecursionlimit()
+        sys.setrecursionlimit(max(old_limit, 20000))
+        try:
+            return self.interp.run_items(items)
+        except TraceError as e:
+            e.warnings = list(device.warnings)
             raise
-        where = device.span
-        raise error(f"internal error: {type(e).__name__}: {e} (please report this; set "
-                    f"TRACEVM_DEBUG=1 for the traceback)", where)
-    finally:
-        sys.setrecursionlimit(old_limit)
-    image = device.frames[-1] if device.frames else be.read()
-    if isinstance(backend, str):
-        be.close()  # a backend made here is ours to release (the gl one holds a context)
-    result = RunResult(frames=list(device.frames), image=image, warnings=list(device.warnings),
-                       draw_count=device.draw_count, call_count=device.call_no,
-                       renderer=getattr(be, "renderer", be.name), api=api)
-    return result
+        except MemoryError:
+            raise error("out of memory while running the trace", device.span)
+        except Exception as e:  # never a traceback for a user's trace (contract §1)
+            if os.environ.get("TRACEVM_DEBUG"):
+                raise
+            where = device.span
+            raise error(f"internal error: {type(e).__name__}: {e} (please report this; set "
+                        f"TRACEVM_DEBUG=1 for the traceback)", where)
+        finally:
+            sys.setrecursionlimit(old_limit)
+
+    def finish_backend(self) -> None:
+        dev = self.device
+        self._image = dev.frames[-1] if dev.frames else self.backend.read()
+        self.close()
+
+    def close(self) -> None:
+        if self.owns_backend:
+            self.owns_backend = False
+            self.backend.close()  # a backend made here is ours to release (the gl one holds a context)
+
+    def result(self) -> RunResult:
+        dev, be = self.device, self.backend
+        return RunResult(frames=list(dev.frames), image=self._image, warnings=list(dev.warnings),
+                         draw_count=dev.draw_count, call_count=dev.call_no,
+                         renderer=getattr(be, "renderer", be.name), api=self.api)
+
+
+_CONSTANTS: Optional[dict] = None
+
+
+def _constant_values() -> dict:
+    global _CONSTANTS
+    if _CONSTANTS is None:
+        _CONSTANTS = {k: c.value for k, c in registry.CONSTANTS.items()}
+    return _CONSTANTS

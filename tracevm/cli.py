@@ -81,6 +81,13 @@ def report(e: TraceError) -> int:
     return 1
 
 
+def exists_or_report(path: str) -> bool:
+    if not Path(path).is_file():
+        print(f"tracevm: error: {path}: no such file", file=sys.stderr)
+        return False
+    return True
+
+
 def load_or_report(path: str):
     """Parse a trace; on error print the diagnostics and return None."""
     if not Path(path).is_file():
@@ -126,9 +133,9 @@ def write_output(out: Path, result, alpha: bool = False) -> None:
 
 
 def cmd_run(args) -> int:
-    trace = load_or_report(args.trace)
-    if trace is None:
+    if not exists_or_report(args.trace):
         return 1
+    trace = args.trace          # read and run statement by statement (tracevm.stream)
     out = Path(args.output) if args.output else None
     if out is not None and out.suffix.lower() not in (".png", ".gif", ".apng"):
         print(f"tracevm: error: -o {out}: the output must end in .png, .gif or .apng", file=sys.stderr)
@@ -167,11 +174,15 @@ def cmd_run(args) -> int:
 def cmd_check(args) -> int:
     status = 0
     for path in args.traces:
-        trace = load_or_report(path)
-        if trace is None:
+        if not exists_or_report(path):
             status = 1
             continue
-        diags = api.check(trace)
+        try:
+            diags = api.check_file(path)
+        except TraceError as e:
+            report(e)
+            status = 1
+            continue
         print_diagnostics(diags)
         if any(d.severity == "error" for d in diags) or (args.strict and diags):
             status = 1
@@ -184,17 +195,16 @@ def cmd_dump(args) -> int:
     if args.state:
         from .tools.statedump import cmd_dump_state
         return cmd_dump_state(args)
-    trace = load_or_report(args.trace)
-    if trace is None:
+    if not exists_or_report(args.trace):
         return 1
     from .tools.calldump import CallDumper
-    dumper = CallDumper(api_name=trace.api)
+    dumper = CallDumper()
     try:
-        result = api.run(trace, observer=dumper, **run_kwargs(args))
+        result = api.run(args.trace, observer=dumper, **run_kwargs(args))
     except TraceError as e:
         return report(e)
     print_diagnostics(result.warnings)
-    sys.stdout.write(dumper.text())
+    dumper.write_to(sys.stdout)
     return 0
 
 

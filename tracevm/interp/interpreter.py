@@ -95,6 +95,7 @@ class Interpreter:
         self.limits = limits
         self.globals = Scope()
         self.functions: dict[str, ast.FunctionDef] = {}
+        self.load_functions(program.items)
         self.defines: dict[str, Optional[ast.Expr]] = {}
         self.statements = 0
         self.depth = 0
@@ -102,21 +103,35 @@ class Interpreter:
         self._loops: list[Span] = []    # spans of the loops running, innermost last
         self._calls: list[Span] = []    # spans of the user-function calls running
         self._define_stack: list[str] = []
-        for item in program.items:
-            if isinstance(item, ast.FunctionDef):
-                self.functions[item.name] = item
 
     # ------------------------------------------------------------ running
 
     def run(self) -> None:
+        self.run_items(self.program.items)
+
+    def load_functions(self, items) -> None:
+        """Know every function of ``items`` before running (the batch path: a call may
+        come before the definition in the file)."""
+        for item in items:
+            if isinstance(item, ast.FunctionDef):
+                self.functions[item.name] = item
+
+    def run_items(self, items) -> bool:
+        """Execute top-level items in order; a function definition is registered when it
+        comes. Returns False if a top-level ``return`` ended the trace."""
+        functions = self.functions
+        globals_ = self.globals
+        exec_ = self.exec
         try:
-            for item in self.program.items:
-                if isinstance(item, ast.FunctionDef):
+            for item in items:
+                if type(item) is ast.FunctionDef:
+                    functions[item.name] = item
                     continue
-                self.exec(item, self.globals)
-        except _Return as r:
+                exec_(item, globals_)
+            return True
+        except _Return:
             # A top-level `return;` ends the trace early, like leaving main().
-            return
+            return False
         except RecursionError:
             # Python's own stack ran out before --max-call-depth did: still name the call that
             # went too deep (contract §6: a limit's error is at the statement that crossed it).

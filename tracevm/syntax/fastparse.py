@@ -87,9 +87,104 @@ class _NotFast(Exception):
     """The line is not one the fast path builds; the full parser takes it."""
 
 
+_NUM = re.compile(r"\.?[0-9](?:[eEpP][+-]|[0-9A-Za-z_.])*\Z")
+_NAME = re.compile(_IDENT + r"\Z")
+
+# piece of argument text (between commas, with its spaces) -> its shape, or None when the
+# fast path does not take it. Shapes: ("name", id, lead, n) / ("num", text, lead, n) /
+# ("neg"/"pos", "name"|"num", text, lead, sign_gap, n) / ("amp", id, lead, gap, n).
+_PIECES: dict = {}
+
+
+def _piece_shape(piece: str):
+    lead = len(piece) - len(piece.lstrip(" \t"))
+    core = piece.strip(" \t")
+    if not core:
+        return None
+    c = core[0]
+    if c in "-+&":
+        rest = core[1:]
+        body = rest.lstrip(" \t")
+        gap = len(rest) - len(body)
+        if c == "&":
+            if _NAME.match(body) and not _bad_word(body):
+                return ("amp", body, lead, gap, len(core))
+            return None
+        if _NAME.match(body) and not _bad_word(body):
+            return ("neg" if c == "-" else "pos", "name", body, lead, gap, len(core))
+        if _NUM.match(body):
+            return ("neg" if c == "-" else "pos", "num", body, lead, gap, len(core))
+        return None
+    if _NAME.match(core):
+        return None if _bad_word(core) else ("name", core, lead, len(core))
+    if _NUM.match(core):
+        return ("num", core, lead, len(core))
+    return None
+
+
+def _leaf(kind: str, text: str, name: str, line: int, c0: int):
+    sp = _span(name, line, c0, c0 + len(text))
+    if kind == "name":
+        return _node(ast.Name, {"span": sp, "id": text})
+    return _node(ast.Num, {"span": sp, "value": full.parse_number(text, sp), "text": text})
+
+
+def _build_piece(shape, name: str, line: int, col: int):
+    """The node of one argument piece whose text starts at column ``col``."""
+    k = shape[0]
+    if k == "name" or k == "num":
+        return _leaf(k, shape[1], name, line, col + shape[2])
+    if k == "amp":
+        c0 = col + shape[2]
+        operand = _leaf("name", shape[1], name, line, c0 + 1 + shape[3])
+        return _node(ast.AddrOf, {"span": _span(name, line, c0, operand.span.end_col),
+                                  "operand": operand})
+    c0 = col + shape[3]
+    operand = _leaf(shape[1], shape[2], name, line, c0 + 1 + shape[4])
+    return _node(ast.Unary, {"span": _span(name, line, c0, operand.span.end_col),
+                             "op": "-" if k == "neg" else "+", "operand": operand})
+
+
 def _parse_args(text: str, base: int, name: str, line: int) -> tuple:
     """The argument nodes of a fast call line. ``text`` is the text between the
     parentheses, ``base`` the 1-based column of its first character."""
+    if not text.strip(" \t"):
+        return ()
+    if '"' in text:
+        return _parse_args_tokens(text, base, name, line)
+    args = []
+    col = base
+    for piece in text.split(","):
+        if "|" in piece:
+            node = None
+            pcol = col
+            for part in piece.split("|"):
+                shape = _PIECES.get(part, False)
+                if shape is False:
+                    shape = _PIECES[part] = _piece_shape(part)
+                if shape is None:
+                    raise _NotFast
+                right = _build_piece(shape, name, line, pcol)
+                node = right if node is None else _node(
+                    ast.Binary, {"span": _span(name, line, node.span.col, right.span.end_col),
+                                 "op": "|", "left": node, "right": right})
+                pcol += len(part) + 1
+        else:
+            shape = _PIECES.get(piece, False)
+            if shape is False:
+                shape = _PIECES[piece] = _piece_shape(piece)
+            if shape is None:
+                raise _NotFast
+            node = _build_piece(shape, name, line, col)
+        args.append(node)
+        col += len(piece) + 1
+    if len(_PIECES) > 100_000:     # numbers make new pieces; keep the cache bounded
+        _PIECES.clear()
+    return tuple(args)
+
+
+def _parse_args_tokens(text: str, base: int, name: str, line: int) -> tuple:
+    """:func:`_parse_args` for argument text with strings in it (commas may be inside)."""
     toks = []
     pos = 0
     n = len(text)
@@ -136,18 +231,13 @@ def _parse_term(toks, i, name, line):
         raise _NotFast
     kind, val, c0, c1 = toks[i]
     if kind == 4:
-        if val in "-+":
-            if i + 1 >= len(toks) or toks[i + 1][0] not in (1, 2):
-                raise _NotFast
+        if val in "-+&" and i + 1 < len(toks) and toks[i + 1][0] in ((1,) if val == "&" else (1, 2)):
             operand, j = _parse_term(toks, i + 1, name, line)
+            if val == "&":
+                return _node(ast.AddrOf, {"span": _span(name, line, c0, operand.span.end_col),
+                                          "operand": operand}), j
             return _node(ast.Unary, {"span": _span(name, line, c0, operand.span.end_col),
                                      "op": val, "operand": operand}), j
-        if val == "&":
-            if i + 1 >= len(toks) or toks[i + 1][0] != 1:
-                raise _NotFast
-            operand, j = _parse_term(toks, i + 1, name, line)
-            return _node(ast.AddrOf, {"span": _span(name, line, c0, operand.span.end_col),
-                                      "operand": operand}), j
         raise _NotFast
     if kind == 1:
         if _bad_word(val):

@@ -977,6 +977,13 @@ def parse_text_full(text: str, filename: str = "<string>", *, base_dir: Path | N
 
 def parse_file(path: str | Path) -> ast.Program:
     """Read and parse the trace file ``path``."""
+    src = read_source(path)
+    return _program(src, IncludeContext())
+
+
+def read_source(path: str | Path) -> Source:
+    """The trace file ``path`` as a :class:`Source` (decoded and registered for carets);
+    a file that cannot be read is a :class:`TraceError`."""
     name = str(path)
     p = Path(path)
     try:
@@ -990,5 +997,4 @@ def parse_file(path: str | Path) -> ast.Program:
         reason = getattr(exc, "strerror", None) or str(exc)
         raise error(f"cannot open trace file '{name}': {reason}") from None
     text = load_bytes(data, name)
-    src = Source(name, text, resolved.parent, resolved)
-    return _program(src, IncludeContext())
+    return Source(name, text, resolved.parent, resolved)

@@ -47,11 +47,43 @@ def _index_paths(arr: ArrayValue) -> list:
     return out
 
 
+class _Lines:
+    """The dump's lines, kept in a temporary file once they pass a few MiB, so a dump of a
+    million calls does not hold them all in memory. ``append``, ``len``, ``write_to``."""
+
+    def __init__(self, max_size: int = 8 << 20):
+        import tempfile
+        self._f = tempfile.SpooledTemporaryFile(max_size=max_size, mode="w+", encoding="utf-8")
+        self._n = 0
+
+    def append(self, line: str) -> None:
+        self._f.write(line)
+        self._f.write("\n")
+        self._n += 1
+
+    def __len__(self) -> int:
+        return self._n
+
+    def __iter__(self):
+        self._f.seek(0)
+        for line in self._f:
+            yield line[:-1]
+        self._f.seek(0, 2)
+
+    def write_to(self, out) -> None:
+        import shutil
+        self._f.seek(0)
+        shutil.copyfileobj(self._f, out)
+        self._f.seek(0, 2)
+
+
 class CallDumper:
     """Observer that records every executed call and host call as trace text."""
 
+    HEAD = "// tracevm dump: the calls as executed, one a line (a replayable trace)\n"
+
     def __init__(self, api_name=None):
-        self.lines: list[str] = []
+        self.lines = _Lines()
         self.names: dict[int, str] = {}
         self.counter = 0
         self.api = api_name
@@ -196,5 +228,9 @@ class CallDumper:
         return self._scalar(v)
 
     def text(self) -> str:
-        head = "// tracevm dump: the calls as executed, one a line (a replayable trace)\n"
-        return head + "\n".join(self.lines) + ("\n" if self.lines else "")
+        return self.HEAD + "".join(line + "\n" for line in self.lines)
+
+    def write_to(self, out) -> None:
+        """Write the dump to the text stream ``out`` (without building it as one string)."""
+        out.write(self.HEAD)
+        self.lines.write_to(out)

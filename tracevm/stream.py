@@ -1,0 +1,239 @@
+"""Checking and running a trace statement by statement, in memory bounded by what the
+trace keeps alive (textures, arrays, functions, display lists), not by its length.
+
+The batch path (:func:`tracevm.api.load` + :func:`tracevm.check.check_program` +
+:class:`~tracevm.interp.interpreter.Interpreter`) holds the whole AST. Here the items come
+from the fast front end (:func:`tracevm.syntax.fastparse.iter_items`) one at a time; each
+is statically checked (:class:`StreamChecker`) and, while no error has been found, executed,
+then dropped. The results are the batch path's:
+
+* **Diagnostics.** The checker sees items in file order, as the batch checker does. What
+  the batch checker knows in advance -- every function and ``#define`` of the file, every
+  global (for function bodies) -- can change the verdict on an earlier item only if a name
+  was looked up before the item that defines it. Every name resolved past the local
+  scopes is remembered (first use only, so the record is as small as the set of distinct
+  names); a later function, ``#define`` or global of such a name makes the run start over
+  on the batch path, whose answer is then the answer. Flat traces never do this.
+* **A trace with an error does not start.** Execution is speculative: outputs are written
+  only after the run, so when a static error turns up later, execution stops, the rest is
+  still checked (for the complete list of static diagnostics), and those are raised. A
+  run-time error likewise stops execution, the rest is checked, and static errors win.
+* **The device needs the API** (D3D or GL) before the first statement runs, and the batch
+  path knows it from the whole file. Here the items before the first API call are held
+  until the checker has seen that call (a prologue of host calls, usually a few lines).
+"""
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+from typing import Optional
+
+from .check import Checker
+from .errors import TraceError
+from .syntax import ast
+
+
+class Restart(BaseException):
+    """The stream cannot decide alone (a forward reference): use the batch path.
+    (A BaseException, so that it passes the interpreter's catch-all for internal errors.)"""
+
+
+class _StaticError(BaseException):
+    """The checker found an error: stop executing (the trace does not start)."""
+
+
+class _ParseFailed(BaseException):
+    """A syntax error while reading ahead: it supersedes every other result."""
+
+    def __init__(self, error: TraceError):
+        super().__init__(str(error))
+        self.error = error
+
+
+class StreamChecker(Checker):
+    """:class:`tracevm.check.Checker` fed one top-level item at a time (module docstring).
+
+    ``feed(item)`` checks it and returns nothing; ``diags`` accumulates in file order.
+    Raises :class:`Restart` when an item defines a name that was already looked up."""
+
+    def __init__(self):
+        super().__init__(ast.Program(None, (), ()))
+        self.errors = 0
+        self._top: list[set] = [set()]
+        self._looked_up: set = set()        # names resolved past the scopes (and callees)
+        self._body_lookups: set = set()     # ... of them, inside function bodies
+        self._in_body = False
+
+    # ---- what the batch checker collects in advance
+    def _defines_of(self, item) -> None:
+        found: dict = {}
+        saved, self.defines = self.defines, found
+        try:
+            self._collect_defines([item])
+        finally:
+            self.defines = saved
+        for name, value in found.items():
+            if name in self._looked_up:
+                raise Restart(f"#define {name} after its first use")
+            self.defines[name] = value
+
+    def feed(self, item) -> None:
+        t = type(item)
+        if t is ast.Define or t is ast.Block or t is ast.FunctionDef:
+            self._defines_of(item)
+        if t is ast.FunctionDef:
+            if item.name in self._looked_up:
+                raise Restart(f"function {item.name} defined after its first use")
+            self.functions[item.name] = item
+            if item.name in registry_callables():
+                self.err(f"'{item.name}' is an API function and cannot be redefined", item.name_span)
+            scope = [set(self.global_names), {p.name for p in item.params}]
+            seen = set()
+            for p in item.params:
+                if p.name in seen:
+                    self.err(f"parameter '{p.name}' appears twice", p.span)
+                seen.add(p.name)
+            self._in_body = True
+            try:
+                for s in item.body.body:
+                    self.stmt(s, scope)
+            finally:
+                self._in_body = False
+            return
+        if t is ast.Decl:
+            for d in item.declarators:
+                if d.name in self._body_lookups:
+                    raise Restart(f"global {d.name} declared after a function that uses it")
+                self.global_names.add(d.name)
+        self.stmt(item, self._top)
+
+    # ---- recording lookups that a later item could change
+    def name_kind(self, name, span, scopes):
+        for sc in reversed(scopes):
+            if name in sc:
+                return super().name_kind(name, span, scopes)
+        self._looked_up.add(name)
+        if self._in_body:
+            self._body_lookups.add(name)
+        return super().name_kind(name, span, scopes)
+
+    def call(self, e, scopes):
+        self._looked_up.add(e.name)
+        return super().call(e, scopes)
+
+    def _lvalue(self, target, scopes):
+        if isinstance(target, ast.Name) and not any(target.id in sc for sc in scopes):
+            self._looked_up.add(target.id)
+            if self._in_body:
+                self._body_lookups.add(target.id)
+        return super()._lvalue(target, scopes)
+
+    def err(self, msg, span) -> None:
+        self.errors += 1
+        super().err(msg, span)
+
+
+def registry_callables():
+    from .spec import registry
+    return registry.ALL_CALLABLE
+
+
+def open_items(path: Path):
+    """The fast front end's item iterator over the trace file ``path`` (errors reading or
+    decoding it raise :class:`TraceError` at once)."""
+    from .syntax.fastparse import iter_items
+    from .syntax.parser import read_source
+    from .syntax.preprocess import IncludeContext
+    src = read_source(path)
+    ctx = IncludeContext()
+    ctx.note_file(src.name)
+    return iter_items(src, ctx)
+
+
+def check_stream(items) -> tuple:
+    """Check an item iterator: ``(diagnostics, api)`` as :func:`check_program` gives for
+    the same items. Raises :class:`Restart` (module docstring); syntax errors propagate."""
+    c = StreamChecker()
+    old = sys.getrecursionlimit()
+    sys.setrecursionlimit(max(old, 20000))
+    try:
+        for item in items:
+            c.feed(item)
+    finally:
+        sys.setrecursionlimit(old)
+    return c.diags, c.api
+
+
+def check_path(path) -> tuple:
+    """:func:`check_stream` of a file, falling back to the batch checker on a forward
+    reference. Syntax errors raise :class:`TraceError`."""
+    from .check import check_program
+    from .syntax.parser import parse_file
+    try:
+        return check_stream(open_items(Path(path)))
+    except Restart:
+        return check_program(parse_file(path))
+
+
+def _checked(it, checker: StreamChecker):
+    """Items of ``it`` that passed the checker; stops (``_StaticError``) at the first item
+    with an error, wraps syntax errors in ``_ParseFailed``."""
+    while True:
+        try:
+            item = next(it)
+        except StopIteration:
+            return
+        except TraceError as e:
+            raise _ParseFailed(e) from None
+        checker.feed(item)
+        if checker.errors:
+            raise _StaticError
+        yield item
+
+
+def run_stream(path: Path, session_cls, opts: dict):
+    """Run the trace file ``path`` statement by statement (module docstring); returns the
+    :class:`tracevm.api.RunResult`. Raises :class:`Restart` for the batch path."""
+    it = open_items(path)          # a file that cannot be read or decoded raises here
+    checker = StreamChecker()
+    session = None
+    runtime: Optional[TraceError] = None
+    old = sys.getrecursionlimit()
+    sys.setrecursionlimit(max(old, 20000))
+    try:
+        held = []
+        stopped = False
+        try:
+            # the prologue before the first API call waits for the API to be known
+            for item in _checked(it, checker):
+                held.append(item)
+                if checker.api is not None:
+                    break
+            session = session_cls(checker.api, opts)
+            session.execute(held)
+            held = None
+            if not session.execute(_checked(it, checker)):
+                stopped = True               # a top-level `return`: the trace ended
+        except _StaticError:
+            stopped = True
+        except TraceError as e:              # a run-time error (or limit)
+            runtime, stopped = e, True
+        except _ParseFailed as p:
+            raise p.error from None
+        if stopped:
+            # nothing more runs; the rest is still checked, and static errors win
+            for item in it:
+                checker.feed(item)
+        errors = [d for d in checker.diags if d.severity == "error"]
+        if errors:
+            raise TraceError(errors)
+        if runtime is not None:
+            raise runtime
+        session.finish_backend()
+        return session.result()
+    except BaseException:
+        if session is not None:
+            session.close()
+        raise
+    finally:
+        sys.setrecursionlimit(old)
