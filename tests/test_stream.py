@@ -1,0 +1,164 @@
+"""Streaming check and run (tracevm/stream.py) give the batch path's results: the same
+diagnostics, the same frames, the same run-time errors -- and the same answers where the
+stream alone cannot decide (forward references fall back to the batch path)."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import tracevm.api as tv
+from tracevm.check import check_program
+from tracevm.errors import TraceError
+from tracevm.stream import Restart, check_path, check_stream, open_items
+from tracevm.syntax.parser import parse_text_full
+
+ROOT = Path(__file__).resolve().parent.parent
+TRACES = sorted((ROOT / "traces").glob("*.trace"))
+MALFORMED = sorted((ROOT / "tests" / "corpus" / "malformed").glob("*.trace"))
+
+
+def _batch_check(path: Path):
+    try:
+        prog = parse_text_full(path.read_bytes(), str(path), base_dir=path.parent)
+    except TraceError as e:
+        return ("error", [d.format() for d in e.diagnostics])
+    diags, api = check_program(prog)
+    return ("ok", [d.format() for d in diags], api)
+
+
+def _stream_check(path: Path):
+    try:
+        diags, api = check_path(path)
+    except TraceError as e:
+        return ("error", [d.format() for d in e.diagnostics])
+    return ("ok", [d.format() for d in diags], api)
+
+
+@pytest.mark.parametrize("path", TRACES + MALFORMED, ids=lambda p: p.name)
+def test_check_matches_the_batch_checker(path):
+    assert _stream_check(path) == _batch_check(path)
+
+
+def _outcome(fn):
+    try:
+        r = fn()
+    except TraceError as e:
+        return ("error", [d.format() for d in e.diagnostics])
+    return ("ok", [f.tobytes() for f in (r.frames or [r.image])],
+            [w.format() for w in r.warnings], r.call_count, r.draw_count)
+
+
+@pytest.mark.parametrize("path", TRACES, ids=lambda p: p.name)
+def test_run_matches_the_batch_run(path):
+    a = _outcome(lambda: tv.run(path, size=(64, 64)))
+    b = _outcome(lambda: tv.run(tv.load(path), size=(64, 64)))
+    assert a[0] == "ok" and a == b
+
+
+@pytest.mark.parametrize("path", MALFORMED, ids=lambda p: p.name)
+def test_malformed_runs_match(path):
+    a = _outcome(lambda: tv.run(path, size=(16, 16), limits=tv.Limits(max_statements=100_000)))
+    try:
+        trace = tv.load(path)
+    except TraceError as e:
+        b = ("error", [d.format() for d in e.diagnostics])
+    else:
+        b = _outcome(lambda: tv.run(trace, size=(16, 16), limits=tv.Limits(max_statements=100_000)))
+    assert a == b
+
+
+CASES = {
+    # a function called before its definition: the batch interpreter knows it in advance
+    "forward_function": """tvRenderTarget(8, 8);
+Clear();
+void Clear() { glClearColor(1, 0, 0, 1); glClear(GL_COLOR_BUFFER_BIT); }
+""",
+    # a #define after a use of its name (the batch checker sees every #define first)
+    "late_define": """tvRenderTarget(8, 8);
+glClearColor(R, 0, 0, 1);
+#define R 0.5
+glClear(GL_COLOR_BUFFER_BIT);
+""",
+    # a global declared after a function that uses it
+    "late_global": """tvRenderTarget(8, 8);
+void Paint() { glClearColor(g, g, 0, 1); glClear(GL_COLOR_BUFFER_BIT); }
+float g = 0.25;
+Paint();
+""",
+    # a run-time error first, a static error later: the static error wins
+    "runtime_then_static": """tvRenderTarget(8, 8);
+int a[2];
+a[5] = 1;
+glClear(GL_COLOR_BUFFER_BIT);
+glEnable(GL_TEXTURE_2DD);
+""",
+    # a static error after a top-level return still stops the trace
+    "return_then_static": """tvRenderTarget(8, 8);
+glClear(GL_COLOR_BUFFER_BIT);
+return;
+glBogus(1);
+""",
+    # two static errors far apart: both reported, in order
+    "two_static": "tvRenderTarget(8, 8);\nglEnable(GL_BLENDD);\n" + "glFlush();\n" * 500
+                  + "glDisable(GL_TEXTUR_2D);\n",
+    # a syntax error after a run-time error: the syntax error is the answer
+    "runtime_then_syntax": """tvRenderTarget(8, 8);
+int a[2];
+a[5] = 1;
+glFlush(
+""",
+    # the API becomes known late, after a prologue of host calls and declarations
+    "late_api": "tvRenderTarget(8, 8);\n" + "float x%d = 1;\n" * 1 + "\n" * 3
+                + "pd3dDevice->Clear(0, NULL, D3DCLEAR_TARGET, 0xFF336699, 1.0, 0);\n",
+    "no_api": "tvRenderTarget(8, 8);\nint k = 2;\n",
+}
+
+
+@pytest.mark.parametrize("name", sorted(CASES))
+def test_cases_match_the_batch_path(name, tmp_path):
+    path = tmp_path / f"{name}.trace"
+    path.write_text(CASES[name])
+    a = _outcome(lambda: tv.run(path))
+    b = _outcome(lambda: tv.run(tv.load(path)))
+    assert a == b
+    assert _stream_check(path) == _batch_check(path)
+
+
+@pytest.mark.parametrize("name", ["forward_function", "late_define", "late_global"])
+def test_forward_references_restart(name, tmp_path):
+    path = tmp_path / "t.trace"
+    path.write_text(CASES[name])
+    with pytest.raises(Restart):
+        check_stream(open_items(path))
+
+
+def test_static_errors_are_all_reported_in_order(tmp_path):
+    path = tmp_path / "t.trace"
+    path.write_text(CASES["two_static"])
+    with pytest.raises(TraceError) as ei:
+        tv.run(path)
+    lines = [d.span.line for d in ei.value.diagnostics]
+    assert lines == [2, 503]
+
+
+def test_stream_does_not_keep_the_items(tmp_path):
+    """Items are dropped once run: a weak reference to an early statement dies while
+    the trace is still running."""
+    import gc
+    import weakref
+    path = tmp_path / "t.trace"
+    path.write_text("tvRenderTarget(8, 8);\n" + "glFlush();\n" * 2000)
+    seen = []
+
+    class Obs:
+        def on_call(self, call_no, name, args, span, device):
+            if call_no == 1:
+                seen.append(weakref.ref(span))
+            elif call_no == 1500:
+                gc.collect()
+                seen.append(seen[0]() is None)
+
+    tv.run(path, observer=Obs())
+    assert seen[1] is True
