@@ -162,3 +162,16 @@ def test_stream_does_not_keep_the_items(tmp_path):
 
     tv.run(path, observer=Obs())
     assert seen[1] is True
+
+
+def test_literal_checked_names_cover_the_checker():
+    """check._LITERAL_CHECKED (the early return of _literal_values) names every call the
+    function looks at."""
+    import inspect
+    import re
+    from tracevm import check
+    src = inspect.getsource(check.Checker._literal_values)
+    named = set()
+    for m in re.finditer(r'name (?:==|in) \(?((?:"[A-Za-z0-9]+",?\s*)+)\)?', src):
+        named |= set(re.findall(r'"([A-Za-z0-9]+)"', m.group(1)))
+    assert named and named <= check._LITERAL_CHECKED, named - check._LITERAL_CHECKED

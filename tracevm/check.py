@@ -35,6 +35,12 @@ UNKNOWN = Kind("unknown")
 NUM = Kind("num")
 STR = Kind("str")
 
+# The calls whose literal values _literal_values looks at (the others return at once).
+_LITERAL_CHECKED = frozenset({
+    "SetTextureStageState", "GetTextureStageState", "SetTexture", "GetTexture",
+    "SetRenderState", "GetRenderState", "glTexEnvf", "glTexEnvi", "glEnable", "glDisable",
+    "glIsEnabled", "glActiveTexture", "glClientActiveTexture", "glBlendFunc"})
+
 # Families that fit any numeric slot.
 _NEUTRAL = {"common", "math"}
 
@@ -296,7 +302,7 @@ class Checker:
             params = ", ".join(p.name for p in fn.params)
             self.err(f"{fn.name} takes {want} argument(s) ({params}), {n} given", span)
             return
-        by_name = {p.name: (i, p) for i, p in enumerate(fn.params)}
+        by_name = fn.param_index
         for i, (p, a, k) in enumerate(zip(fn.params, args, kinds)):
             t = p.type
             if isinstance(t, Polymorphic):
@@ -323,6 +329,9 @@ class Checker:
         """Warn about literal values the API will reject at run time (contract §6: stage
         99, an unknown state, an enum GL does not accept for that pname); ``--strict``
         makes them errors."""
+        name = fn.canonical
+        if name not in _LITERAL_CHECKED:
+            return
         from .spec import d3d as d3d_spec, enums, gl as gl_spec
         lit = [k.value if k.what in ("num", "const") and isinstance(k.value, (int, float)) else None
                for k in kinds]

@@ -59,6 +59,7 @@ class StreamChecker(Checker):
     def __init__(self):
         super().__init__(ast.Program(None, (), ()))
         self.errors = 0
+        self._clean: dict = {}
         self._top: list[set] = [set()]
         self._looked_up: set = set()        # names resolved past the scopes (and callees)
         self._body_lookups: set = set()     # ... of them, inside function bodies
@@ -105,7 +106,57 @@ class StreamChecker(Checker):
                 if d.name in self._body_lookups:
                     raise Restart(f"global {d.name} declared after a function that uses it")
                 self.global_names.add(d.name)
+        elif t is ast.ExprStmt and self._cached_call(item.expr):
+            return
         self.stmt(item, self._top)
+
+    # ---- the clean-call cache
+    # A flat trace repeats a few hundred call shapes. A top-level call whose arguments are
+    # literals and API constants has the same verdict wherever it stands, as long as none
+    # of its names has become a variable or #define and its callee is no user function;
+    # only its API (for the one-API rule) must still be noted. So a call that was checked
+    # clean is remembered by its shape, and the next call of that shape is only noted.
+    # Float literals enter the shape as "a float" except for glTexEnv*, the only calls whose
+    # float values the checker reads (Checker._literal_values: RGB_SCALE / ALPHA_SCALE);
+    # every other literal value enters as itself.
+
+    def _cached_call(self, e) -> bool:
+        te = type(e)
+        if te is ast.Call:
+            callee = e.name
+        elif te is ast.MethodCall:
+            callee = "->" + e.method
+        else:
+            return False
+        names: list = []
+        exact = callee.startswith("glTexEnv")
+        try:
+            key = (callee,) + tuple(_shape(a, names, exact) for a in e.args)
+        except _NoShape:
+            return False
+        hit = self._clean.get(key)
+        top, defines, functions = self._top[0], self.defines, self.functions
+        if te is ast.Call and callee in functions:
+            return False
+        for n in names:
+            if n in top or n in defines:
+                return False
+        if hit is not None:
+            api, shown = hit
+            if api is not None:
+                self._note_api(api, shown if te is ast.Call else f"{e.receiver}->{e.method}",
+                               e.name_span if te is ast.Call else e.method_span)
+            return True
+        before = len(self.diags)
+        self.expr(e, self._top)           # what Checker.stmt does for an ExprStmt
+        if len(self.diags) == before and len(self._clean) < 50_000:
+            from .spec import registry
+            fn = registry.FUNCTIONS.get(e.name) if te is ast.Call else registry.METHODS.get(e.method)
+            api = None
+            if fn is not None:
+                api = fn.api if te is ast.Call else "d3d"
+            self._clean[key] = (api, e.name if te is ast.Call else None)
+        return True
 
     # ---- recording lookups that a later item could change
     def name_kind(self, name, span, scopes):
@@ -131,6 +182,32 @@ class StreamChecker(Checker):
     def err(self, msg, span) -> None:
         self.errors += 1
         super().err(msg, span)
+
+
+class _NoShape(Exception):
+    pass
+
+
+def _shape(a, names: list, exact: bool):
+    """The cache key of one argument (see StreamChecker._cached_call)."""
+    t = type(a)
+    if t is ast.Name:
+        names.append(a.id)
+        return a.id
+    if t is ast.Num:
+        v = a.value
+        if type(v) is float and not exact:
+            return 1.5
+        return (type(v).__name__, v)
+    if t is ast.Unary:
+        return (a.op, _shape(a.operand, names, exact))
+    if t is ast.Binary:
+        return (a.op, _shape(a.left, names, exact), _shape(a.right, names, exact))
+    if t is ast.AddrOf:
+        return ("&", _shape(a.operand, names, exact))
+    if t is ast.Str:
+        return ("s",)
+    raise _NoShape
 
 
 def registry_callables():

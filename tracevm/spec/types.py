@@ -7,6 +7,7 @@ read the spec.
 """
 from __future__ import annotations
 
+from functools import cached_property
 from dataclasses import dataclass, field
 from typing import Any, Mapping, Optional, Sequence
 
@@ -184,17 +185,23 @@ class Function:
     variadic: bool = False
     doc: str = ""
 
-    @property
+    # cached: the checker asks for these once per call of a trace
+    @cached_property
     def canonical(self) -> str:
         return self.alias_of or self.name
 
-    @property
+    @cached_property
     def min_args(self) -> int:
         return sum(1 for p in self.params if not p.optional)
 
-    @property
+    @cached_property
     def max_args(self) -> Optional[int]:
         return None if self.variadic else len(self.params)
+
+    @cached_property
+    def param_index(self) -> dict:
+        """parameter name -> (position, Param)"""
+        return {p.name: (i, p) for i, p in enumerate(self.params)}
 
 
 @dataclass(frozen=True)

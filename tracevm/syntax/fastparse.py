@@ -52,6 +52,10 @@ _IDENT = r"[A-Za-z_][A-Za-z0-9_]*"
 _CALL_LINE = re.compile(
     r"([ \t]*)(?:(" + _IDENT + r")[ \t]*->[ \t]*)?(" + _IDENT + r")[ \t]*\("
     r"((?:[^()\[\]{};\"/\\#']|\"[^\"\\\n]*\")*)\)[ \t]*;[ \t]*(?://.*)?\Z")
+# The same without strings in the arguments: the common case, and a cheaper expression.
+_CALL_LINE_PLAIN = re.compile(
+    r"([ \t]*)(?:(" + _IDENT + r")[ \t]*->[ \t]*)?(" + _IDENT + r")[ \t]*\("
+    r"([^()\[\]{};\"/\\#']*)\)[ \t]*;[ \t]*(?://.*)?\Z")
 # The tokens an argument list may hold, with the whitespace after each.
 _ARG_TOKEN = re.compile(
     r"[ \t]*(?:(" + _IDENT + r")|(\.?[0-9](?:[eEpP][+-]|[0-9A-Za-z_.])*)|(\"[^\"\\\n]*\")"
@@ -60,26 +64,38 @@ _ARG_TOKEN = re.compile(
 _KEYWORDS = frozenset({"if", "else", "while", "for", "return"})
 
 
+_BAD: dict = {}
+
+
 def _bad_word(word: str) -> bool:
     """A word the fast path must not take as a plain name: a grammar keyword, a type word
     (the lexer hack makes it a TYPENAME) or a C keyword outside the subset."""
-    return word in _KEYWORDS or full.is_type_word(word) or word in full.UNSUPPORTED_KEYWORDS
+    bad = _BAD.get(word)
+    if bad is None:
+        bad = (word in _KEYWORDS or full.is_type_word(word)
+               or word in full.UNSUPPORTED_KEYWORDS)
+        if len(_BAD) < 100_000:
+            _BAD[word] = bad
+    return bad
 
 
 _new = object.__new__
 
 
-def _node(cls, fields: dict):
+def _node(cls, fields: dict, _new=_new):
     """Build a frozen AST dataclass without its generated ``__init__`` (which goes through
     ``object.__setattr__`` once per field): the same object, several times cheaper."""
     o = _new(cls)
-    o.__dict__.update(fields)
+    object.__setattr__(o, "__dict__", fields)
     return o
 
 
-def _span(name, line, c0, c1) -> Span:
-    o = _new(Span)
-    o.__dict__.update({"file": name, "line": line, "col": c0, "end_line": line, "end_col": c1})
+_setattr = object.__setattr__
+
+
+def _span(name, line, c0, c1, _new=_new, _S=Span, _set=_setattr) -> Span:
+    o = _new(_S)
+    _set(o, "__dict__", {"file": name, "line": line, "col": c0, "end_line": line, "end_col": c1})
     return o
 
 
@@ -122,11 +138,20 @@ def _piece_shape(piece: str):
     return None
 
 
+_VALUES: dict = {}        # number text -> its value (None: a bad literal)
+
+
 def _leaf(kind: str, text: str, name: str, line: int, c0: int):
     sp = _span(name, line, c0, c0 + len(text))
     if kind == "name":
         return _node(ast.Name, {"span": sp, "id": text})
-    return _node(ast.Num, {"span": sp, "value": full.parse_number(text, sp), "text": text})
+    v = _VALUES.get(text)
+    if v is None:
+        v = full.parse_number(text, sp)      # raises for a bad literal, with its span
+        if len(_VALUES) > 100_000:
+            _VALUES.clear()
+        _VALUES[text] = v
+    return _node(ast.Num, {"span": sp, "value": v, "text": text})
 
 
 def _build_piece(shape, name: str, line: int, col: int):
@@ -256,9 +281,13 @@ def fast_statement(line_text: str, name: str, lineno: int):
     """The :class:`ast.ExprStmt` of a call line the fast path takes, or None."""
     if len(line_text) > _MAX_FAST_LINE:
         return None
-    m = _CALL_LINE.match(line_text)
+    m = _CALL_LINE_PLAIN.match(line_text)
     if m is None:
-        return None
+        if '"' not in line_text:
+            return None
+        m = _CALL_LINE.match(line_text)
+        if m is None:
+            return None
     recv, fname = m.group(2), m.group(3)
     if _bad_word(fname) or (recv is not None and _bad_word(recv)):
         return None
