@@ -5,6 +5,7 @@ from __future__ import annotations
 import logging
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from tracevm.errors import Span, TraceError
@@ -681,14 +682,14 @@ def test_number_runs_in_initializers_build_the_usual_nodes():
     assert type(call.args[1]) is type(neg)
 
 
-def test_a_large_texel_list_parses_quickly():
-    import time
+def test_a_large_texel_list_is_one_array():
+    # a long list of plain numbers is one NumberList (an int64 array), not 16,384 nodes;
+    # how fast that is, is bench/bench_frontend.py's business
     n = 16384
     text = ("DWORD texels[] = {" + ", ".join(f"0x{i:08X}" for i in range(n)) + "};\n"
             + "tvCreateTexture(128, 128, A8R8G8B8, texels);\n")
-    t0 = time.perf_counter()
     prog = parse_text(text)
-    elapsed = time.perf_counter() - t0
     init = prog.items[0].declarators[0].init
-    assert len(init.items) == n and init.items[-1].value == n - 1
-    assert elapsed < 3.0, elapsed
+    assert isinstance(init, ast.NumberList) and init.values.dtype == np.int64
+    assert init.values.shape == (n,) and init.values[-1] == n - 1
+    assert init.span == Span("<string>", 1, 18, 1, len(text.split("\n")[0]))

@@ -80,11 +80,12 @@ def check(trace: Trace) -> list:
     return check_program(trace.program)[0]
 
 
-def check_file(path: Union[str, Path]) -> list:
+def check_file(path: Union[str, Path], max_size: Optional[int] = None) -> list:
     """:func:`check` of a trace file, read statement by statement (:mod:`tracevm.stream`);
-    syntax errors raise :class:`TraceError`."""
+    syntax errors (and a file over ``max_size`` bytes, default Limits().max_trace_size)
+    raise :class:`TraceError`."""
     from .stream import check_path
-    return check_path(path)[0]
+    return check_path(path, Limits().max_trace_size if max_size is None else max_size)[0]
 
 
 def make_backend(name: str = "numpy", *, precision: str = "float32", gl_platform: str = "auto",

@@ -226,6 +226,8 @@ class Checker:
             for x in e.items:
                 self.expr(x, scopes)
             return UNKNOWN
+        if t is ast.NumberList:      # numbers only: nothing to check
+            return UNKNOWN
         return UNKNOWN
 
     def _lvalue(self, target, scopes) -> None:

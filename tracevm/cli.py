@@ -46,12 +46,15 @@ def add_limit_arguments(p: argparse.ArgumentParser) -> None:
                    help=f"largest 2D texture side (default {d.max_texture_size})")
     g.add_argument("--max-texture3d-size", type=int, default=d.max_texture3d_size, metavar="N",
                    help=f"largest 3D texture side (default {d.max_texture3d_size})")
+    g.add_argument("--max-trace-size", type=int, default=d.max_trace_size >> 20, metavar="MIB",
+                   help=f"largest trace file, in MiB (default {d.max_trace_size >> 20})")
 
 
 def limits_from(args) -> Limits:
     return Limits(max_statements=args.max_statements, max_call_depth=args.max_call_depth,
                   max_target_size=args.max_target_size, max_texture_size=args.max_texture_size,
-                  max_texture3d_size=args.max_texture3d_size)
+                  max_texture3d_size=args.max_texture3d_size,
+                  max_trace_size=args.max_trace_size << 20)
 
 
 def add_run_arguments(p: argparse.ArgumentParser) -> None:
@@ -178,7 +181,7 @@ def cmd_check(args) -> int:
             status = 1
             continue
         try:
-            diags = api.check_file(path)
+            diags = api.check_file(path, args.max_trace_size << 20)
         except TraceError as e:
             report(e)
             status = 1
@@ -208,9 +211,18 @@ def cmd_dump(args) -> int:
     return 0
 
 
+def _version() -> str:
+    try:
+        from importlib.metadata import version
+        return version("tracevm")
+    except Exception:  # a work tree that is not installed
+        return "0.1.0 (not installed)"
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="tracevm", description="Run Direct3D 6/7 and OpenGL 1.x fixed-function traces "
                 "through an exact software model of the 1998-2001 pipeline.")
+    p.add_argument("--version", action="version", version=f"tracevm {_version()}")
     sub = p.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     sub.required = True
 
@@ -228,16 +240,16 @@ def build_parser() -> argparse.ArgumentParser:
     c = sub.add_parser("check", help="parse and validate statically, without executing")
     c.add_argument("traces", nargs="+", metavar="TRACE")
     c.add_argument("--strict", action="store_true", help="warnings count as errors")
+    c.add_argument("--max-trace-size", type=int, default=Limits().max_trace_size >> 20, metavar="MIB",
+                   help=f"largest trace file, in MiB (default {Limits().max_trace_size >> 20})")
     c.set_defaults(func=cmd_check)
 
     d = sub.add_parser("dump", help="print the calls as executed (a replayable trace), or --state")
     d.add_argument("trace")
     add_run_arguments(d)
-    try:
+    if _WANTED in (None, "dump"):
         from .tools.statedump import add_dump_state_arguments
         add_dump_state_arguments(d)
-    except ImportError:  # pragma: no cover - the tools package ships with tracevm
-        pass
     d.set_defaults(func=cmd_dump)
 
     _add_tool(sub, "diff-state", "diff_state", "statedump", "compare two traces' states at matching draws")
@@ -248,8 +260,16 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+#: the command being parsed (``main`` sets it): only that tool's module is imported, so a
+#: ``run`` does not pay for loading every tool (start-up time)
+_WANTED: Optional[str] = None
+
+
 def _add_tool(sub, command: str, name: str, module: str, help_: str) -> None:
     import importlib
+    if _WANTED is not None and command != _WANTED:
+        sub.add_parser(command, help=help_, add_help=False)   # listed in --help, not loaded
+        return
     try:
         mod = importlib.import_module(f"tracevm.tools.{module}")
     except ImportError:  # pragma: no cover
@@ -263,8 +283,21 @@ def _add_tool(sub, command: str, name: str, module: str, help_: str) -> None:
     sp.set_defaults(func=handler)
 
 
+def _command_of(argv: list) -> Optional[str]:
+    for a in argv:
+        if not a.startswith("-"):
+            return a
+    return None
+
+
 def main(argv: Optional[list] = None) -> int:
-    parser = build_parser()
+    global _WANTED
+    argv = sys.argv[1:] if argv is None else list(argv)
+    _WANTED = _command_of(argv)
+    try:
+        parser = build_parser()
+    finally:
+        _WANTED = None
     args = parser.parse_args(argv)
     try:
         return args.func(args)

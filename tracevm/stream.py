@@ -215,13 +215,13 @@ def registry_callables():
     return registry.ALL_CALLABLE
 
 
-def open_items(path: Path):
+def open_items(path: Path, max_size: Optional[int] = None):
     """The fast front end's item iterator over the trace file ``path`` (errors reading or
-    decoding it raise :class:`TraceError` at once)."""
+    decoding it, or a file over ``max_size`` bytes, raise :class:`TraceError` at once)."""
     from .syntax.fastparse import iter_items
     from .syntax.parser import read_source
     from .syntax.preprocess import IncludeContext
-    src = read_source(path)
+    src = read_source(path, max_size)
     ctx = IncludeContext()
     ctx.note_file(src.name)
     return iter_items(src, ctx)
@@ -241,13 +241,13 @@ def check_stream(items) -> tuple:
     return c.diags, c.api
 
 
-def check_path(path) -> tuple:
+def check_path(path, max_size: Optional[int] = None) -> tuple:
     """:func:`check_stream` of a file, falling back to the batch checker on a forward
     reference. Syntax errors raise :class:`TraceError`."""
     from .check import check_program
     from .syntax.parser import parse_file
     try:
-        return check_stream(open_items(Path(path)))
+        return check_stream(open_items(Path(path), max_size))
     except Restart:
         return check_program(parse_file(path))
 
@@ -271,7 +271,7 @@ def _checked(it, checker: StreamChecker):
 def run_stream(path: Path, session_cls, opts: dict):
     """Run the trace file ``path`` statement by statement (module docstring); returns the
     :class:`tracevm.api.RunResult`. Raises :class:`Restart` for the batch path."""
-    it = open_items(path)          # a file that cannot be read or decoded raises here
+    it = open_items(path, opts["limits"].max_trace_size)   # unreadable, undecodable, too big
     checker = StreamChecker()
     session = None
     runtime: Optional[TraceError] = None

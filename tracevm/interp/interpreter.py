@@ -13,7 +13,7 @@ from typing import Any, Optional
 
 from ..errors import Diagnostic, Span, TraceError, error
 from ..syntax import ast
-from .values import (ArrayValue, Ref, _FLOAT_TYPES, _SIGNED_INT, _UNSIGNED_MASK, _base_type,
+from .values import (ArrayValue, Ref, cast_array, _FLOAT_TYPES, _SIGNED_INT, _UNSIGNED_MASK, _base_type,
                      bits_float, cast_value, deref, float_bits, scalar_ctype, truthy, type_label)
 
 
@@ -26,6 +26,8 @@ class Limits:
     max_target_size: int = 8192
     max_texture_size: int = 8192
     max_texture3d_size: int = 512
+    #: the largest trace file read (bytes): its text is held in memory while it runs
+    max_trace_size: int = 512 << 20
 
 
 class _Return(Exception):
@@ -210,16 +212,21 @@ class Interpreter:
                 dims.append(None if e is None else self._int(self.eval(e, scope), e.span))
             init = None if d.init is None else self.eval(d.init, scope)
             arr = self._make_array(dims, init, d.span)
-            if ctype is not None and len(dims) == 1 and not hasattr(arr.items, "shape"):
-                arr.ctype = ctype
-                arr.items = [cast_value(ctype, x) for x in arr.items]
+            if ctype is not None and len(dims) == 1:
+                if not hasattr(arr.items, "shape"):
+                    arr.ctype = ctype
+                    arr.items = [cast_value(ctype, x) for x in arr.items]
+                elif isinstance(d.init, ast.NumberList):
+                    # the same conversion, for the whole array at once
+                    arr.ctype = ctype
+                    arr.items = cast_array(ctype, arr.items)
             return arr
         if d.init is None:
             return cast_value(ctype, 0) if ctype else 0
         v = deref(self.eval(d.init, scope))
         if ctype is not None:
             return cast_value(ctype, v)
-        if isinstance(v, ArrayValue) and isinstance(d.init, ast.InitList):
+        if isinstance(v, ArrayValue) and isinstance(d.init, (ast.InitList, ast.NumberList)):
             return v
         return v
 
@@ -313,6 +320,8 @@ class Interpreter:
             return e.value
         if t is ast.InitList:
             return ArrayValue([deref(self.eval(x, scope)) for x in e.items])
+        if t is ast.NumberList:
+            return ArrayValue(e.values.copy())      # a fresh array each time, as a list is
         if t is ast.Index:
             base = deref(self.eval(e.base, scope))
             i = self._int(self.eval(e.index, scope), e.index.span)

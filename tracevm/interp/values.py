@@ -53,6 +53,26 @@ def cast_value(type_name: str, v):
     return v
 
 
+def cast_array(type_name: str, a: np.ndarray) -> np.ndarray:
+    """:func:`cast_value` of every element of an int64 / float64 array, at once."""
+    t = _base_type(type_name)
+    if t in _FLOAT_TYPES:
+        return a.astype(np.float64)
+    if a.dtype.kind == "f":
+        if a.size and not (np.abs(a) < 2.0 ** 62).all():
+            return [cast_value(type_name, v) for v in a.tolist()]   # beyond int64: Python ints
+        a = np.trunc(a).astype(np.int64)     # int(v): toward zero
+    if t in _UNSIGNED_MASK:
+        return a & _UNSIGNED_MASK[t]
+    if t in _SIGNED_INT:
+        if t in ("short", "GLshort"):
+            return ((a + 0x8000) & 0xFFFF) - 0x8000
+        if t in ("char", "GLbyte"):
+            return ((a + 0x80) & 0xFF) - 0x80
+        return a
+    return a
+
+
 def scalar_ctype(type_name: str):
     """The C numeric type a declaration names (``"float"``, ``"DWORD"``...), or None when
     the name is a pointer, a record or unknown: then the value decides (contract §2)."""

@@ -146,8 +146,26 @@ class InitList(Node):
     items: tuple
 
 
+@dataclass(frozen=True, eq=False)
+class NumberList(Node):
+    """A brace list of many plain number literals, kept as one array (``values``: (n,)
+    int64 or float64) instead of a node per element: what ``{1, 2, ...}`` holds when
+    :mod:`tracevm.syntax.numlist`'s rule applies (at least 64 elements, all integers or all
+    floating). Evaluates like the :class:`InitList` of the same text."""
+
+    values: object
+
+    def __eq__(self, other):
+        return (type(other) is NumberList and self.span == other.span
+                and self.values.dtype == other.values.dtype
+                and self.values.shape == other.values.shape
+                and bool((self.values == other.values).all()))
+
+    __hash__ = object.__hash__
+
+
 Expr = Union[Num, Str, Name, Unary, Binary, Ternary, Assign, IncDec, Call, MethodCall,
-             Index, Member, AddrOf, Deref, Cast, InitList]
+             Index, Member, AddrOf, Deref, Cast, InitList, NumberList]
 
 
 # ---------------------------------------------------------------- statements

@@ -36,7 +36,7 @@ from __future__ import annotations
 import re
 from typing import Iterator, Optional
 
-from . import ast
+from . import ast, numlist
 from . import parser as full
 from ..errors import Span, TraceError
 from .preprocess import IncludeContext, Source
@@ -410,23 +410,58 @@ def _lines(text: str):
         lineno += 1
 
 
+# a brace list long enough to be worth reading with numpy (numlist.parse_body)
+_BIG_LIST = re.compile(r"\{([^{}\"/]{200,})\}")
+
+
+def _take_big_lists(line: str, lineno: int, found: dict) -> str:
+    """Replace each long number list of ``line`` by ``{0  ...  }`` of the same length,
+    recording its values in ``found`` by the (line, column) of its ``{``. Only lists whose
+    ``{`` is outside strings and comments are taken (nothing before them on the line opens
+    either), and only lists :func:`numlist.parse_body` reads; the others stay as text."""
+    out = []
+    last = 0
+    for m in _BIG_LIST.finditer(line):
+        before = line[:m.start()]
+        if '"' in before or "/*" in before or "//" in before:
+            break
+        values = numlist.parse_body(m.group(1))
+        if values is None:
+            continue
+        found[(lineno, m.start() + 1)] = values
+        out.append(line[last:m.start(1)])
+        out.append("0" + " " * (len(m.group(1)) - 1))
+        last = m.end(1)
+    if not out:
+        return line
+    out.append(line[last:])
+    return "".join(out)
+
+
 def _items(src: Source, ctx: IncludeContext):
     text = src.text
     name = src.name
     pending_start = None        # text offset of the pending chunk's first line
     pending_line = 0
     pending_lines = 0
+    parts: list = []            # the pending chunk's lines (long number lists replaced)
+    big: dict = {}              # ... and the values of those lists
     comp: Optional[_Completeness] = None
     deferred: Optional[TraceError] = None   # a build error waiting for the syntax scan
 
     def flush(end: int):
-        nonlocal deferred
-        chunk = Source(name, text[pending_start:end], src.base_dir, src.path)
+        nonlocal deferred, big
+        # the chunk's last line ends with a newline unless it is the file's last line
+        # and the file has none (a trailing backslash means something different then)
+        nl = "\n" if end < len(text) or text.endswith("\n") else ""
+        chunk = Source(name, "\n".join(parts) + nl, src.base_dir, src.path)
+        parts.clear()
+        lists, big = big, {}
         if deferred is not None:
             full.syntax_only(chunk, pending_line - 1)
             return ()
         try:
-            return full.parse_chunk(chunk, ctx, pending_line - 1)
+            return full.parse_chunk(chunk, ctx, pending_line - 1, lists)
         except full.BuildError as exc:
             deferred = exc.error
             return ()
@@ -457,6 +492,9 @@ def _items(src: Source, ctx: IncludeContext):
         if pending_start is None:
             pending_start, pending_line, pending_lines = a, lineno, 0
             comp = _Completeness()
+        if len(line) >= 200 and "{" in line and not comp.in_comment:
+            line = _take_big_lists(line, lineno, big)
+        parts.append(line)
         comp.add(line)
         pending_lines += 1
     if pending_start is not None:

@@ -26,7 +26,7 @@ from lark import Lark, Token, Tree
 from lark.exceptions import UnexpectedCharacters, UnexpectedInput, UnexpectedToken
 from lark.lark import PostLex
 
-from . import ast
+from . import ast, numlist
 from ..errors import Span, TraceError, error
 from .preprocess import (DEFINE_END, INCLUDE, IncludeContext, Source, directive_stage,
                          load_bytes, open_include, prepare_text)
@@ -266,15 +266,54 @@ def grammar_text() -> str:
             "utf-8")
 
 
+def _table_cache(grammar: str) -> Optional[Path]:
+    """Where the LALR tables of this grammar are kept between runs: the user's cache
+    directory (``$XDG_CACHE_HOME/tracevm``, else ``~/.cache/tracevm``), named by lark's
+    version and the grammar's hash; None when that directory cannot be written."""
+    import hashlib
+    import lark
+    import os
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    d = Path(base) / "tracevm"
+    try:
+        d.mkdir(parents=True, exist_ok=True)
+        if not os.access(d, os.W_OK):
+            return None
+    except OSError:
+        return None
+    digest = hashlib.sha256(grammar.encode("utf-8")).hexdigest()[:16]
+    return d / f"trace-grammar-{lark.__version__}-{digest}.lark"
+
+
 def get_lark() -> Lark:
-    """The module's cached LALR parser."""
+    """The module's LALR parser. Building its tables takes longer than everything else a
+    small trace needs, so they are built once and kept (:func:`_table_cache`; lark checks
+    the grammar and options it was made from when it reads the file back). A new file is
+    written under a temporary name and moved into place, so a process starting meanwhile
+    never reads half a file."""
     global _LARK
     if _LARK is None:
         with _LARK_LOCK:
             if _LARK is None:
-                _LARK = Lark(grammar_text(), parser="lalr", lexer="basic",
-                             propagate_positions=True, maybe_placeholders=False,
-                             postlex=_PostLex())
+                g = grammar_text()
+                opts = dict(parser="lalr", lexer="basic", propagate_positions=True,
+                            maybe_placeholders=False, postlex=_PostLex())
+                path = _table_cache(g)
+                if path is not None and path.is_file():
+                    _LARK = Lark(g, cache=str(path), **opts)
+                elif path is not None:
+                    import os
+                    tmp = path.with_name(f"{path.name}.{os.getpid()}.tmp")
+                    try:
+                        _LARK = Lark(g, cache=str(tmp), **opts)
+                        os.replace(tmp, path)
+                    except OSError:
+                        _LARK = _LARK or Lark(g, **opts)
+                    finally:
+                        if tmp.exists():
+                            tmp.unlink()
+                else:
+                    _LARK = Lark(g, **opts)
     return _LARK
 
 
@@ -601,6 +640,7 @@ class _Builder:
         self.name = src.name
         self.ctx = ctx
         self.full = full        # include files through the reference parser too
+        self.big_lists: dict = {}   # (line, column) of a '{' -> its values (fastparse)
 
     # -------------------------------------------------------------- walk
     def build(self, root: Tree) -> list:
@@ -737,6 +777,18 @@ class _Builder:
         return _Dim(values[0] if values else None)
 
     def _init_list(self, meta, values):
+        big = self.big_lists.get((meta.line, meta.column)) if self.big_lists else None
+        if big is not None:
+            # the fast front end read this list's text itself (numlist.parse_body) and
+            # handed the parser a placeholder of the same length
+            return ast.NumberList(self._span(meta), big)
+        if len(values) == 1 and isinstance(values[0], Token) and values[0].type == "NUMBER_RUN":
+            arr = numlist.values_of_run(
+                [(-v if sign is not None and sign.value == "-" else v)
+                 for sign, v in ((sg, parse_number(num.value, self._tspan(num)))
+                                 for sg, num in values[0].value)])
+            if arr is not None:
+                return ast.NumberList(self._span(meta), arr)
         out = []
         for v in values:
             if isinstance(v, Token) and v.type == "NUMBER_RUN":
@@ -916,13 +968,19 @@ class BuildError(Exception):
         self.error = error
 
 
-def parse_chunk(src: Source, ctx: IncludeContext, line_offset: int) -> list:
+def parse_chunk(src: Source, ctx: IncludeContext, line_offset: int,
+                big_lists: Optional[dict] = None) -> list:
     """The items of ``src.text``, a run of whole items whose first line is line
     ``line_offset + 1`` of the file ``src.name``. Syntax errors raise
-    :class:`TraceError`; errors of the build (literals, includes) :class:`BuildError`."""
+    :class:`TraceError`; errors of the build (literals, includes) :class:`BuildError`.
+    ``big_lists``: (line, column) of a ``{`` whose number list the caller replaced by a
+    placeholder of the same length -> the list's values."""
     tree = _lark_parse(src, line_offset)
     try:
-        return _Builder(src, ctx).build(tree)
+        b = _Builder(src, ctx)
+        if big_lists:
+            b.big_lists = big_lists
+        return b.build(tree)
     except TraceError as exc:
         raise BuildError(exc) from None
 
@@ -981,11 +1039,21 @@ def parse_file(path: str | Path) -> ast.Program:
     return _program(src, IncludeContext())
 
 
-def read_source(path: str | Path) -> Source:
+def read_source(path: str | Path, max_size: Optional[int] = None) -> Source:
     """The trace file ``path`` as a :class:`Source` (decoded and registered for carets);
-    a file that cannot be read is a :class:`TraceError`."""
+    a file that cannot be read, or is larger than ``max_size`` bytes, is a
+    :class:`TraceError`."""
     name = str(path)
     p = Path(path)
+    if max_size is not None:
+        try:
+            size = p.stat().st_size
+        except OSError:
+            size = 0
+        if size > max_size:
+            raise error(f"{name}: the trace is {size / 2**20:,.0f} MiB, more than the "
+                        f"{max_size / 2**20:,.0f} MiB a run reads (its text is held while it "
+                        f"runs); raise the limit with --max-trace-size")
     try:
         data = p.read_bytes()
         resolved = p.resolve()

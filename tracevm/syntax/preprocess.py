@@ -17,6 +17,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 import os
+import re
 from pathlib import Path
 from typing import Iterator, Optional
 
@@ -28,6 +29,8 @@ from ..errors import Span, error, register_source
 # treats as ordinary whitespace or junk. errors.source_line() uses splitlines(), so the
 # registered copy replaces them with spaces to keep its line numbers equal to ours.
 _EXTRA_LINE_BREAKS = {c: " " for c in (0x0B, 0x0C, 0x1C, 0x1D, 0x1E, 0x85, 0x2028, 0x2029)}
+
+_EXTRA_RE = re.compile("[" + "".join(chr(c) for c in _EXTRA_LINE_BREAKS) + "]")
 
 # The names of the grammar's synthesized tokens (``%declare`` in trace.lark).
 DEFINE = "DEFINE"
@@ -65,7 +68,9 @@ def prepare_text(text: str, name: str) -> str:
     if "\r" in text:
         # CRLF from Windows listings (contract §2); a lone CR (old Mac) is a line break too.
         text = text.replace("\r\n", "\n").replace("\r", "\n")
-    register_source(name, text.translate(_EXTRA_LINE_BREAKS))
+    # the copy for carets only where a character would move errors.source_line's lines
+    register_source(name, text.translate(_EXTRA_LINE_BREAKS)
+                    if _EXTRA_RE.search(text) else text)
     nul = text.find("\x00")
     if nul >= 0:
         line, col = _offset_to_line_col(text, nul)
