@@ -80,6 +80,7 @@ def _bad_word(word: str) -> bool:
 
 
 _new = object.__new__
+_setattr = object.__setattr__
 
 
 def _node(cls, fields: dict, _new=_new):
@@ -88,9 +89,6 @@ def _node(cls, fields: dict, _new=_new):
     o = _new(cls)
     object.__setattr__(o, "__dict__", fields)
     return o
-
-
-_setattr = object.__setattr__
 
 
 def _span(name, line, c0, c1, _new=_new, _S=Span, _set=_setattr) -> Span:
@@ -106,13 +104,63 @@ class _NotFast(Exception):
 _NUM = re.compile(r"\.?[0-9](?:[eEpP][+-]|[0-9A-Za-z_.])*\Z")
 _NAME = re.compile(_IDENT + r"\Z")
 
-# piece of argument text (between commas, with its spaces) -> its shape, or None when the
-# fast path does not take it. Shapes: ("name", id, lead, n) / ("num", text, lead, n) /
-# ("neg"/"pos", "name"|"num", text, lead, sign_gap, n) / ("amp", id, lead, gap, n).
+# piece of argument text (between commas or bars, with its spaces) -> a function
+# make(file, line, col) building its node, given the column where the piece starts; None
+# when the fast path does not take the piece. Bounded: numbers make new pieces.
 _PIECES: dict = {}
 
 
-def _piece_shape(piece: str):
+def _leaf_maker(kind: str, text: str, off: int):
+    """make(file, line, col) for a Name or Num whose text starts ``off`` columns into its
+    piece. A number's value is computed here, once per distinct text."""
+    n = len(text)
+    if kind == "name":
+        def make(file, line, col, _new=_new, _set=_setattr, _S=Span, _N=ast.Name):
+            c0 = col + off
+            sp = _new(_S)
+            _set(sp, "__dict__", {"file": file, "line": line, "col": c0, "end_line": line,
+                                  "end_col": c0 + n})
+            o = _new(_N)
+            _set(o, "__dict__", {"span": sp, "id": text})
+            return o
+        return make
+    try:
+        value = full.parse_number(text, Span("", 0, 0, 0, 0))
+    except TraceError:
+        def make(file, line, col):           # a bad literal: its error, with its span
+            c0 = col + off
+            full.parse_number(text, Span(file, line, c0, line, c0 + n))
+        return make
+
+    def make(file, line, col, _new=_new, _set=_setattr, _S=Span, _N=ast.Num):
+        c0 = col + off
+        sp = _new(_S)
+        _set(sp, "__dict__", {"file": file, "line": line, "col": c0, "end_line": line,
+                              "end_col": c0 + n})
+        o = _new(_N)
+        _set(o, "__dict__", {"span": sp, "value": value, "text": text})
+        return o
+    return make
+
+
+def _wrap_maker(cls, op: Optional[str], off: int, inner, inner_end: int):
+    """make() for ``-x`` / ``+x`` (Unary) or ``&x`` (AddrOf) starting ``off`` columns into
+    the piece, around ``inner``'s node, which ends ``inner_end`` columns in."""
+    def make(file, line, col, _new=_new, _set=_setattr, _S=Span):
+        operand = inner(file, line, col)
+        sp = _new(_S)
+        _set(sp, "__dict__", {"file": file, "line": line, "col": col + off, "end_line": line,
+                              "end_col": col + inner_end})
+        o = _new(cls)
+        if op is None:
+            _set(o, "__dict__", {"span": sp, "operand": operand})
+        else:
+            _set(o, "__dict__", {"span": sp, "op": op, "operand": operand})
+        return o
+    return make
+
+
+def _piece_maker(piece: str):
     lead = len(piece) - len(piece.lstrip(" \t"))
     core = piece.strip(" \t")
     if not core:
@@ -121,53 +169,33 @@ def _piece_shape(piece: str):
     if c in "-+&":
         rest = core[1:]
         body = rest.lstrip(" \t")
-        gap = len(rest) - len(body)
-        if c == "&":
-            if _NAME.match(body) and not _bad_word(body):
-                return ("amp", body, lead, gap, len(core))
-            return None
+        at = lead + 1 + len(rest) - len(body)       # where the operand starts
+        end = lead + len(core)
         if _NAME.match(body) and not _bad_word(body):
-            return ("neg" if c == "-" else "pos", "name", body, lead, gap, len(core))
-        if _NUM.match(body):
-            return ("neg" if c == "-" else "pos", "num", body, lead, gap, len(core))
-        return None
+            inner = _leaf_maker("name", body, at)
+        elif c != "&" and _NUM.match(body):
+            inner = _leaf_maker("num", body, at)
+        else:
+            return None
+        if c == "&":
+            return _wrap_maker(ast.AddrOf, None, lead, inner, end)
+        return _wrap_maker(ast.Unary, c, lead, inner, end)
     if _NAME.match(core):
-        return None if _bad_word(core) else ("name", core, lead, len(core))
+        return None if _bad_word(core) else _leaf_maker("name", core, lead)
     if _NUM.match(core):
-        return ("num", core, lead, len(core))
+        return _leaf_maker("num", core, lead)
     return None
 
 
-_VALUES: dict = {}        # number text -> its value (None: a bad literal)
-
-
-def _leaf(kind: str, text: str, name: str, line: int, c0: int):
-    sp = _span(name, line, c0, c0 + len(text))
-    if kind == "name":
-        return _node(ast.Name, {"span": sp, "id": text})
-    v = _VALUES.get(text)
-    if v is None:
-        v = full.parse_number(text, sp)      # raises for a bad literal, with its span
-        if len(_VALUES) > 100_000:
-            _VALUES.clear()
-        _VALUES[text] = v
-    return _node(ast.Num, {"span": sp, "value": v, "text": text})
-
-
-def _build_piece(shape, name: str, line: int, col: int):
-    """The node of one argument piece whose text starts at column ``col``."""
-    k = shape[0]
-    if k == "name" or k == "num":
-        return _leaf(k, shape[1], name, line, col + shape[2])
-    if k == "amp":
-        c0 = col + shape[2]
-        operand = _leaf("name", shape[1], name, line, c0 + 1 + shape[3])
-        return _node(ast.AddrOf, {"span": _span(name, line, c0, operand.span.end_col),
-                                  "operand": operand})
-    c0 = col + shape[3]
-    operand = _leaf(shape[1], shape[2], name, line, c0 + 1 + shape[4])
-    return _node(ast.Unary, {"span": _span(name, line, c0, operand.span.end_col),
-                             "op": "-" if k == "neg" else "+", "operand": operand})
+def _maker(piece: str):
+    m = _PIECES.get(piece, False)
+    if m is False:
+        if len(_PIECES) > 100_000:
+            _PIECES.clear()
+        m = _PIECES[piece] = _piece_maker(piece)
+    if m is None:
+        raise _NotFast
+    return m
 
 
 def _parse_args(text: str, base: int, name: str, line: int) -> tuple:
@@ -179,32 +207,24 @@ def _parse_args(text: str, base: int, name: str, line: int) -> tuple:
         return _parse_args_tokens(text, base, name, line)
     args = []
     col = base
+    pieces = _PIECES
     for piece in text.split(","):
         if "|" in piece:
             node = None
             pcol = col
             for part in piece.split("|"):
-                shape = _PIECES.get(part, False)
-                if shape is False:
-                    shape = _PIECES[part] = _piece_shape(part)
-                if shape is None:
-                    raise _NotFast
-                right = _build_piece(shape, name, line, pcol)
+                right = _maker(part)(name, line, pcol)
                 node = right if node is None else _node(
                     ast.Binary, {"span": _span(name, line, node.span.col, right.span.end_col),
                                  "op": "|", "left": node, "right": right})
                 pcol += len(part) + 1
+            args.append(node)
         else:
-            shape = _PIECES.get(piece, False)
-            if shape is False:
-                shape = _PIECES[piece] = _piece_shape(piece)
-            if shape is None:
-                raise _NotFast
-            node = _build_piece(shape, name, line, col)
-        args.append(node)
+            m = pieces.get(piece)
+            if m is None:
+                m = _maker(piece)
+            args.append(m(name, line, col))
         col += len(piece) + 1
-    if len(_PIECES) > 100_000:     # numbers make new pieces; keep the cache bounded
-        _PIECES.clear()
     return tuple(args)
 
 
