@@ -38,7 +38,7 @@ from typing import Iterator, Optional
 
 from . import ast, numlist
 from . import parser as full
-from ..errors import Span, TraceError
+from ..errors import Span, TraceError, error
 from .preprocess import IncludeContext, Source
 
 # Lines longer than this are left to the full parser (and large initializers to its
@@ -400,6 +400,10 @@ def _starts_with_else(line: str) -> bool:
 
 #: complete chunks are handed to the parser once they hold this many lines (bounded memory)
 _CHUNK_LINES = 64
+#: the longest statement the LALR parser is given (after long number lists are taken out):
+#: its tree costs about a hundred times the text (measured: a 3 MiB nested vertex list
+#: takes 400 MB), so a larger one is an error rather than a run out of memory
+MAX_STATEMENT_CHARS = 4 << 20
 
 
 def iter_items(src: Source, ctx: IncludeContext) -> Iterator:
@@ -464,6 +468,7 @@ def _items(src: Source, ctx: IncludeContext):
     pending_start = None        # text offset of the pending chunk's first line
     pending_line = 0
     pending_lines = 0
+    pending_size = 0
     parts: list = []            # the pending chunk's lines (long number lists replaced)
     big: dict = {}              # ... and the values of those lists
     comp: Optional[_Completeness] = None
@@ -510,11 +515,18 @@ def _items(src: Source, ctx: IncludeContext):
                     yield st
                 continue
         if pending_start is None:
-            pending_start, pending_line, pending_lines = a, lineno, 0
+            pending_start, pending_line, pending_lines, pending_size = a, lineno, 0, 0
             comp = _Completeness()
         if len(line) >= 200 and "{" in line and not comp.in_comment:
             line = _take_big_lists(line, lineno, big)
         parts.append(line)
+        pending_size += len(line)
+        if pending_size > MAX_STATEMENT_CHARS:
+            raise error(f"a statement of more than {MAX_STATEMENT_CHARS >> 20} MiB starts here; "
+                        "tracevm parses statements up to that size, long lists of plain "
+                        "numbers excepted (those are read as arrays: a flat list of "
+                        "numbers, or data loaded from a file, fits any size)",
+                        Span(name, pending_line, 1, pending_line, 2))
         comp.add(line)
         pending_lines += 1
     if pending_start is not None:
