@@ -83,7 +83,8 @@ def check(trace: Trace) -> list:
 
 def make_backend(name: str = "numpy", *, precision: str = "float32", gl_platform: str = "auto",
                  gl_driver: Optional[str] = None):
-    """A renderer by name: ``"numpy"`` (the reference) or ``"gl"`` (the system's OpenGL)."""
+    """A renderer by name: ``"numpy"`` (the reference), ``"gl"`` (the system's OpenGL) or
+    ``"wine"`` (Direct3D 7 on Wine's wined3d)."""
     if name == "numpy":
         from .backends.numpy_backend import NumpyBackend
         return NumpyBackend(precision=precision)
@@ -93,7 +94,17 @@ def make_backend(name: str = "numpy", *, precision: str = "float32", gl_platform
         if not ok:
             raise error(f"the gl backend is not available: {why}")
         return GLBackend(platform=gl_platform, driver=gl_driver)
-    raise error(f"unknown backend '{name}' (use numpy or gl)")
+    if name == "wine":
+        from .backends.wine_backend import WineBackend, WineBackendError, wine_available
+        ok, why = wine_available()
+        if not ok:
+            raise error(f"the wine backend is not available: {why}")
+        try:
+            # gl_driver names Mesa's gallium driver, which is what wined3d draws with too
+            return WineBackend(driver=gl_driver)
+        except WineBackendError as exc:
+            raise error(f"the wine backend is not available: {exc}")
+    raise error(f"unknown backend '{name}' (use numpy, gl or wine)")
 
 
 def run(trace: Union[Trace, str, Path], *, size: Optional[tuple] = None, backend="numpy",

@@ -60,7 +60,7 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--strict", action="store_true", help="API-level warnings become errors")
     p.add_argument("--precision", choices=("float32", "unorm8"), default="float32",
                    help="combiner arithmetic: float32 with a clamp per stage (default) or 8-bit fixed point")
-    p.add_argument("--backend", choices=("numpy", "gl"), default="numpy",
+    p.add_argument("--backend", choices=("numpy", "gl", "wine"), default="numpy",
                    help="the numpy reference pipeline (default) or the system's OpenGL")
     p.add_argument("--gl-platform", choices=("auto", "egl", "osmesa"), default="auto",
                    help="how the gl backend gets a context (default: EGL surfaceless, then OSMesa)")

@@ -421,7 +421,11 @@ class D3DDevice(Device):
             return self._invalid("an index is outside the vertex array")
         if count == 0:
             return self._ok()
-        self.submit(self._drawcall(prim, data, lay, indices, flags))
+        call = self._drawcall(prim, data, lay, indices, flags)
+        # the call as the application made it, for backends that replay D3D itself (wine)
+        call.raw_state["draw"] = {"ptype": ptype, "fvf": fvf, "flags": flags, "data": data,
+                                  "layout": lay}
+        self.submit(call)
         return self._ok()
 
     def _drawcall(self, prim, data, lay, indices, flags) -> DrawCall:
@@ -478,7 +482,11 @@ class D3DDevice(Device):
                         raster=self._raster(), units=units, program=program, api="d3d",
                         raw_state={"stages": [dict(s) for s in self.stage_states],
                                    "render": {sd.name: self.render_states.get(sd.value)
-                                              for sd in spec.RENDER_STATES.values()}})
+                                              for sd in spec.RENDER_STATES.values()},
+                                   "transforms": dict(self.transforms),
+                                   "lights": dict(self.lights), "light_on": set(self.light_on),
+                                   "material": self.material, "viewport": self.viewport,
+                                   "textures": list(self.textures)})
 
     def _texture_transforms(self):
         """D3DTSS_TEXTURETRANSFORMFLAGS per stage as column-vector matrices on (s, t, r, q).

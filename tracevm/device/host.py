@@ -197,8 +197,10 @@ class Host:
     def _texture(self, fmt: str, texels: np.ndarray, w: int, h: int) -> Texture:
         self.texture_count += 1
         level = decode_d3d(fmt, texels, w, h)
-        return Texture(levels=[level], base_format=D3D_FORMATS[fmt][1], format=fmt,
-                       name=f"texture #{self.texture_count}")
+        tex = Texture(levels=[level], base_format=D3D_FORMATS[fmt][1], format=fmt,
+                      name=f"texture #{self.texture_count}")
+        tex.packed[id(level)] = (level, np.asarray(texels, np.int64) & 0xFFFFFFFF)
+        return tex
 
     # ------------------------------------------------------------ frames and target
 
@@ -282,6 +284,7 @@ class Host:
             raise self.fail(f"mip level {k} of a {tex.width}x{tex.height} texture is {w}x{h}: "
                             f"it needs {w * h} texels, {len(vals)} given")
         lvl = decode_d3d(tex.format, vals.astype(np.int64), w, h)
+        tex.packed[id(lvl)] = (lvl, vals.astype(np.int64) & 0xFFFFFFFF)
         tex.levels = tex.levels[:k] + [lvl]
 
     def tvGenerateMipmaps(self, texture):

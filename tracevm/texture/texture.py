@@ -68,6 +68,10 @@ class Texture:
     # derived per-level data for the sampler (texture/sample.py ``_compact``), keyed by
     # the level array's id and checked by identity: levels are replaced, never written
     _derived: dict = field(default_factory=dict, repr=False, compare=False)
+    # the packed D3D texels a level was decoded from, keyed by the level array's id (checked
+    # by identity like _derived): backends that upload D3D formats (wine) send these bits,
+    # since decoding is not invertible (V8U8 -128 and -127 both read -1)
+    packed: dict = field(default_factory=dict, repr=False, compare=False)
 
     @property
     def width(self) -> int:

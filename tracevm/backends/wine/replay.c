@@ -1,0 +1,440 @@
+/*
+ * tvreplay: executes a serialized stream of Direct3D 7 calls against IDirect3DDevice7 and
+ * writes every presented frame back. Part of tracevm's wine backend
+ * (tracevm/backends/wine_backend.py writes the stream; docs/WINE_BACKEND.md describes it).
+ *
+ * The device is what a DX7 application would create: DirectDrawCreateEx, a normal
+ * cooperative level on a hidden window, an offscreen plain X8R8G8B8 surface in video memory
+ * with a Z-buffer attached (a HAL device cannot render to a system-memory target on
+ * wined3d), and IDirect3D7::CreateDevice(IID_IDirect3DHALDevice).
+ *
+ * Stream (stdin, little-endian): records of u32 opcode, u32 payload size, payload. Replies
+ * (stdout) only to OP_DUMP: u32 'TVFR', u32 width, u32 height, then width*height*4 bytes
+ * B,G,R,X. Diagnostics go to stderr as lines starting with "tvreplay:"; wined3d's own
+ * "err:" lines land on the same descriptor, and each frame's diagnostics end with the line
+ * "tvreplay: end of frame N", written after the target has been locked (which waits for
+ * wined3d's command stream), so Python can attribute Wine's errors to frames.
+ *
+ * Build: x86_64-w64-mingw32-gcc -O2 -o tvreplay.exe replay.c -lddraw -ldxguid -luuid -luser32
+ */
+#define COBJMACROS
+#define INITGUID
+#include <windows.h>
+#include <ddraw.h>
+#include <d3d.h>
+#include <fcntl.h>
+#include <io.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+enum {
+    OP_TARGET = 1, OP_TEXTURE = 2, OP_SETTEXTURE = 3, OP_TSS = 4, OP_RS = 5,
+    OP_TRANSFORM = 6, OP_LIGHT = 7, OP_LIGHTENABLE = 8, OP_MATERIAL = 9, OP_VIEWPORT = 10,
+    OP_CLEAR = 11, OP_DRAW = 12, OP_DUMP = 13, OP_FREE = 14, OP_QUIT = 15, OP_CAPS = 16
+};
+
+#define MAX_TEXTURES 4096
+
+static IDirectDraw7 *ddraw;
+static IDirect3D7 *d3d;
+static IDirectDrawSurface7 *target, *zbuffer;
+static IDirect3DDevice7 *device;
+static IDirectDrawSurface7 *textures[MAX_TEXTURES];
+static HWND window;
+static DWORD width, height, frame_no;
+static BOOL in_scene;
+static unsigned char *payload;
+static size_t payload_cap;
+
+static void fatal(const char *what, HRESULT hr)
+{
+    fprintf(stderr, "tvreplay: fatal: %s failed, hr 0x%08lx\n", what, (unsigned long)hr);
+    fflush(stderr);
+    exit(2);
+}
+
+static void report(const char *what, DWORD call, HRESULT hr)
+{
+    fprintf(stderr, "tvreplay: error: call %lu: %s failed, hr 0x%08lx\n",
+            (unsigned long)call, what, (unsigned long)hr);
+}
+
+static BOOL read_exact(void *buf, size_t n)
+{
+    return fread(buf, 1, n, stdin) == n;
+}
+
+static DWORD u32(const unsigned char *p)
+{
+    DWORD v;
+    memcpy(&v, p, 4);
+    return v;
+}
+
+static float f32(const unsigned char *p)
+{
+    float v;
+    memcpy(&v, p, 4);
+    return v;
+}
+
+static void end_scene(void)
+{
+    if (in_scene)
+    {
+        IDirect3DDevice7_EndScene(device);
+        in_scene = FALSE;
+    }
+}
+
+static void begin_scene(void)
+{
+    if (!in_scene)
+    {
+        HRESULT hr = IDirect3DDevice7_BeginScene(device);
+        if (FAILED(hr)) fatal("BeginScene", hr);
+        in_scene = TRUE;
+    }
+}
+
+static void release_target(void)
+{
+    end_scene();
+    if (device) IDirect3DDevice7_Release(device);
+    if (zbuffer) IDirectDrawSurface7_Release(zbuffer);
+    if (target) IDirectDrawSurface7_Release(target);
+    device = NULL;
+    zbuffer = NULL;
+    target = NULL;
+}
+
+static void create_target(DWORD w, DWORD h)
+{
+    DDSURFACEDESC2 desc;
+    HRESULT hr;
+
+    release_target();
+    memset(&desc, 0, sizeof(desc));
+    desc.dwSize = sizeof(desc);
+    desc.dwFlags = DDSD_CAPS | DDSD_WIDTH | DDSD_HEIGHT | DDSD_PIXELFORMAT;
+    desc.dwWidth = w;
+    desc.dwHeight = h;
+    desc.ddsCaps.dwCaps = DDSCAPS_OFFSCREENPLAIN | DDSCAPS_3DDEVICE | DDSCAPS_VIDEOMEMORY;
+    desc.ddpfPixelFormat.dwSize = sizeof(desc.ddpfPixelFormat);
+    desc.ddpfPixelFormat.dwFlags = DDPF_RGB;
+    desc.ddpfPixelFormat.dwRGBBitCount = 32;
+    desc.ddpfPixelFormat.dwRBitMask = 0x00ff0000;
+    desc.ddpfPixelFormat.dwGBitMask = 0x0000ff00;
+    desc.ddpfPixelFormat.dwBBitMask = 0x000000ff;
+    hr = IDirectDraw7_CreateSurface(ddraw, &desc, &target, NULL);
+    if (FAILED(hr)) fatal("CreateSurface(render target)", hr);
+
+    memset(&desc, 0, sizeof(desc));
+    desc.dwSize = sizeof(desc);
+    desc.dwFlags = DDSD_CAPS | DDSD_WIDTH | DDSD_HEIGHT | DDSD_PIXELFORMAT;
+    desc.dwWidth = w;
+    desc.dwHeight = h;
+    desc.ddsCaps.dwCaps = DDSCAPS_ZBUFFER | DDSCAPS_VIDEOMEMORY;
+    desc.ddpfPixelFormat.dwSize = sizeof(desc.ddpfPixelFormat);
+    desc.ddpfPixelFormat.dwFlags = DDPF_ZBUFFER;
+    desc.ddpfPixelFormat.dwZBufferBitDepth = 32;
+    desc.ddpfPixelFormat.dwZBitMask = 0x00ffffff;   /* D24X8 */
+    hr = IDirectDraw7_CreateSurface(ddraw, &desc, &zbuffer, NULL);
+    if (FAILED(hr))
+    {
+        desc.ddpfPixelFormat.dwZBufferBitDepth = 16;
+        desc.ddpfPixelFormat.dwZBitMask = 0x0000ffff;
+        hr = IDirectDraw7_CreateSurface(ddraw, &desc, &zbuffer, NULL);
+        if (FAILED(hr)) fatal("CreateSurface(z-buffer)", hr);
+        fprintf(stderr, "tvreplay: note: 16-bit z-buffer\n");
+    }
+    hr = IDirectDrawSurface7_AddAttachedSurface(target, zbuffer);
+    if (FAILED(hr)) fatal("AddAttachedSurface(z-buffer)", hr);
+    hr = IDirect3D7_CreateDevice(d3d, &IID_IDirect3DHALDevice, target, &device);
+    if (FAILED(hr)) fatal("CreateDevice(HAL)", hr);
+    width = w;
+    height = h;
+}
+
+static void print_caps(void)
+{
+    D3DDEVICEDESC7 caps;
+    HRESULT hr;
+
+    memset(&caps, 0, sizeof(caps));
+    hr = IDirect3DDevice7_GetCaps(device, &caps);
+    if (FAILED(hr)) fatal("GetCaps", hr);
+    fprintf(stderr, "tvreplay: caps textureopcaps 0x%08lx stages %u textures %u maxtexture %lux%lu\n",
+            (unsigned long)caps.dwTextureOpCaps, caps.wMaxTextureBlendStages,
+            caps.wMaxSimultaneousTextures, (unsigned long)caps.dwMaxTextureWidth,
+            (unsigned long)caps.dwMaxTextureHeight);
+}
+
+/* payload: id, pixel-format flags, bit count, 4 masks, bytes per texel, width, height,
+ * levels, then each level's texels, rows top first, tightly packed */
+static void create_texture(const unsigned char *p, DWORD size)
+{
+    DWORD id = u32(p), flags = u32(p + 4), bits = u32(p + 8), bpp = u32(p + 28);
+    DWORD w = u32(p + 32), h = u32(p + 36), levels = u32(p + 40);
+    const unsigned char *data = p + 44, *end = p + size;
+    DDSURFACEDESC2 desc;
+    IDirectDrawSurface7 *surface, *level;
+    DWORD *pf = (DWORD *)&desc.ddpfPixelFormat;
+    HRESULT hr;
+    DWORD k, y;
+
+    if (id >= MAX_TEXTURES) fatal("texture id range", E_INVALIDARG);
+    if (textures[id]) IDirectDrawSurface7_Release(textures[id]);
+    textures[id] = NULL;
+    memset(&desc, 0, sizeof(desc));
+    desc.dwSize = sizeof(desc);
+    desc.dwFlags = DDSD_CAPS | DDSD_WIDTH | DDSD_HEIGHT | DDSD_PIXELFORMAT;
+    desc.dwWidth = w;
+    desc.dwHeight = h;
+    desc.ddsCaps.dwCaps = DDSCAPS_TEXTURE;
+    desc.ddsCaps.dwCaps2 = DDSCAPS2_TEXTUREMANAGE;
+    if (levels > 1)
+    {
+        desc.dwFlags |= DDSD_MIPMAPCOUNT;
+        desc.dwMipMapCount = levels;
+        desc.ddsCaps.dwCaps |= DDSCAPS_MIPMAP | DDSCAPS_COMPLEX;
+    }
+    pf[0] = sizeof(DDPIXELFORMAT);
+    pf[1] = flags;
+    pf[3] = bits;
+    pf[4] = u32(p + 12);
+    pf[5] = u32(p + 16);
+    pf[6] = u32(p + 20);
+    pf[7] = u32(p + 24);
+    hr = IDirectDraw7_CreateSurface(ddraw, &desc, &surface, NULL);
+    if (FAILED(hr))
+    {
+        fprintf(stderr, "tvreplay: error: texture %lu: CreateSurface (pixel format flags 0x%lx, %lu bits) failed, hr 0x%08lx\n",
+                (unsigned long)id, (unsigned long)flags, (unsigned long)bits, (unsigned long)hr);
+        return;
+    }
+    level = surface;
+    IDirectDrawSurface7_AddRef(level);
+    for (k = 0; k < levels; ++k)
+    {
+        DWORD lw = w >> k ? w >> k : 1, lh = h >> k ? h >> k : 1;
+        DDSURFACEDESC2 lock;
+        DDSCAPS2 mip_caps;
+        IDirectDrawSurface7 *next = NULL;
+
+        if (data + lw * lh * bpp > end) fatal("texture payload size", E_INVALIDARG);
+        memset(&lock, 0, sizeof(lock));
+        lock.dwSize = sizeof(lock);
+        hr = IDirectDrawSurface7_Lock(level, NULL, &lock, DDLOCK_WAIT | DDLOCK_WRITEONLY, NULL);
+        if (FAILED(hr)) fatal("Lock(texture)", hr);
+        for (y = 0; y < lh; ++y)
+            memcpy((unsigned char *)lock.lpSurface + y * lock.lPitch, data + y * lw * bpp, lw * bpp);
+        IDirectDrawSurface7_Unlock(level, NULL);
+        data += lw * lh * bpp;
+        if (k + 1 < levels)
+        {
+            memset(&mip_caps, 0, sizeof(mip_caps));
+            mip_caps.dwCaps = DDSCAPS_TEXTURE | DDSCAPS_MIPMAP;
+            hr = IDirectDrawSurface7_GetAttachedSurface(level, &mip_caps, &next);
+            if (FAILED(hr)) fatal("GetAttachedSurface(mip level)", hr);
+        }
+        IDirectDrawSurface7_Release(level);
+        level = next;
+    }
+    textures[id] = surface;
+}
+
+static void clear(const unsigned char *p, DWORD call)
+{
+    DWORD flags = u32(p), color = u32(p + 4), count = u32(p + 12);
+    float z = f32(p + 8);
+    D3DRECT rects[64];
+    DWORD i;
+    HRESULT hr;
+
+    if (count > 64) count = 64;
+    for (i = 0; i < count; ++i)
+    {
+        rects[i].x1 = (LONG)u32(p + 16 + 16 * i);
+        rects[i].y1 = (LONG)u32(p + 20 + 16 * i);
+        rects[i].x2 = (LONG)u32(p + 24 + 16 * i);
+        rects[i].y2 = (LONG)u32(p + 28 + 16 * i);
+    }
+    hr = IDirect3DDevice7_Clear(device, count, count ? rects : NULL, flags, color, z, 0);
+    if (FAILED(hr)) report("Clear", call, hr);
+}
+
+/* payload: call number, primitive type, fvf, flags, vertex count, stride in bytes, index
+ * count, vertex bytes, then 16-bit indices */
+static void draw(const unsigned char *p)
+{
+    DWORD call = u32(p), type = u32(p + 4), fvf = u32(p + 8), flags = u32(p + 12);
+    DWORD nv = u32(p + 16), stride = u32(p + 20), ni = u32(p + 24);
+    void *vertices = (void *)(p + 28);
+    WORD *indices = (WORD *)(p + 28 + nv * stride);
+    HRESULT hr;
+
+    begin_scene();
+    if (ni)
+        hr = IDirect3DDevice7_DrawIndexedPrimitive(device, type, fvf, vertices, nv, indices, ni, flags);
+    else
+        hr = IDirect3DDevice7_DrawPrimitive(device, type, fvf, vertices, nv, flags);
+    if (FAILED(hr)) report(ni ? "DrawIndexedPrimitive" : "DrawPrimitive", call, hr);
+}
+
+static void dump(void)
+{
+    DDSURFACEDESC2 lock;
+    HRESULT hr;
+    DWORD header[3], y;
+
+    end_scene();
+    memset(&lock, 0, sizeof(lock));
+    lock.dwSize = sizeof(lock);
+    hr = IDirectDrawSurface7_Lock(target, NULL, &lock, DDLOCK_WAIT | DDLOCK_READONLY, NULL);
+    if (FAILED(hr)) fatal("Lock(render target)", hr);
+    header[0] = 0x52465654;  /* "TVFR" */
+    header[1] = width;
+    header[2] = height;
+    fwrite(header, 4, 3, stdout);
+    for (y = 0; y < height; ++y)
+        fwrite((unsigned char *)lock.lpSurface + y * lock.lPitch, 4, width, stdout);
+    IDirectDrawSurface7_Unlock(target, NULL);
+    fflush(stdout);
+    fprintf(stderr, "tvreplay: end of frame %lu\n", (unsigned long)frame_no++);
+    fflush(stderr);
+}
+
+static void execute(DWORD op, const unsigned char *p, DWORD size)
+{
+    HRESULT hr = D3D_OK;
+    DWORD call = size >= 4 ? u32(p) : 0;
+
+    switch (op)
+    {
+    case OP_TARGET:
+        create_target(u32(p), u32(p + 4));
+        break;
+    case OP_CAPS:
+        print_caps();
+        break;
+    case OP_TEXTURE:
+        create_texture(p, size);
+        break;
+    case OP_FREE:
+        if (u32(p) < MAX_TEXTURES && textures[u32(p)])
+        {
+            IDirectDrawSurface7_Release(textures[u32(p)]);
+            textures[u32(p)] = NULL;
+        }
+        break;
+    case OP_SETTEXTURE:
+    {
+        DWORD id = u32(p + 8);
+        hr = IDirect3DDevice7_SetTexture(device, u32(p + 4), id < MAX_TEXTURES ? textures[id] : NULL);
+        if (FAILED(hr)) report("SetTexture", call, hr);
+        break;
+    }
+    case OP_TSS:
+        hr = IDirect3DDevice7_SetTextureStageState(device, u32(p + 4), u32(p + 8), u32(p + 12));
+        if (FAILED(hr)) report("SetTextureStageState", call, hr);
+        break;
+    case OP_RS:
+        hr = IDirect3DDevice7_SetRenderState(device, u32(p + 4), u32(p + 8));
+        if (FAILED(hr)) report("SetRenderState", call, hr);
+        break;
+    case OP_TRANSFORM:
+        hr = IDirect3DDevice7_SetTransform(device, u32(p + 4), (D3DMATRIX *)(p + 8));
+        if (FAILED(hr)) report("SetTransform", call, hr);
+        break;
+    case OP_LIGHT:
+    {
+        D3DLIGHT7 light;
+        memcpy(&light, p + 8, sizeof(light));
+        hr = IDirect3DDevice7_SetLight(device, u32(p + 4), &light);
+        if (FAILED(hr)) report("SetLight", call, hr);
+        break;
+    }
+    case OP_LIGHTENABLE:
+        hr = IDirect3DDevice7_LightEnable(device, u32(p + 4), u32(p + 8));
+        if (FAILED(hr)) report("LightEnable", call, hr);
+        break;
+    case OP_MATERIAL:
+    {
+        D3DMATERIAL7 material;
+        memcpy(&material, p + 4, sizeof(material));
+        hr = IDirect3DDevice7_SetMaterial(device, &material);
+        if (FAILED(hr)) report("SetMaterial", call, hr);
+        break;
+    }
+    case OP_VIEWPORT:
+    {
+        D3DVIEWPORT7 vp;
+        vp.dwX = u32(p + 4);
+        vp.dwY = u32(p + 8);
+        vp.dwWidth = u32(p + 12);
+        vp.dwHeight = u32(p + 16);
+        vp.dvMinZ = f32(p + 20);
+        vp.dvMaxZ = f32(p + 24);
+        hr = IDirect3DDevice7_SetViewport(device, &vp);
+        if (FAILED(hr)) report("SetViewport", call, hr);
+        break;
+    }
+    case OP_CLEAR:
+        clear(p + 4, call);
+        break;
+    case OP_DRAW:
+        draw(p);
+        break;
+    case OP_DUMP:
+        dump();
+        break;
+    default:
+        fatal("unknown opcode", E_INVALIDARG);
+    }
+}
+
+int main(void)
+{
+    WNDCLASSA wc;
+    HRESULT hr;
+
+    _setmode(_fileno(stdin), _O_BINARY);
+    _setmode(_fileno(stdout), _O_BINARY);
+    memset(&wc, 0, sizeof(wc));
+    wc.lpfnWndProc = DefWindowProcA;
+    wc.hInstance = GetModuleHandleA(NULL);
+    wc.lpszClassName = "tvreplay";
+    RegisterClassA(&wc);
+    window = CreateWindowA("tvreplay", "tvreplay", WS_OVERLAPPEDWINDOW, 0, 0, 64, 64,
+                           NULL, NULL, wc.hInstance, NULL);
+    hr = DirectDrawCreateEx(NULL, (void **)&ddraw, &IID_IDirectDraw7, NULL);
+    if (FAILED(hr)) fatal("DirectDrawCreateEx", hr);
+    hr = IDirectDraw7_SetCooperativeLevel(ddraw, window, DDSCL_NORMAL);
+    if (FAILED(hr)) fatal("SetCooperativeLevel", hr);
+    hr = IDirectDraw7_QueryInterface(ddraw, &IID_IDirect3D7, (void **)&d3d);
+    if (FAILED(hr)) fatal("QueryInterface(IDirect3D7)", hr);
+
+    for (;;)
+    {
+        DWORD header[2];
+        if (!read_exact(header, sizeof(header))) break;
+        if (header[1] > payload_cap)
+        {
+            payload_cap = header[1] + 65536;
+            payload = realloc(payload, payload_cap);
+            if (!payload) fatal("realloc", E_OUTOFMEMORY);
+        }
+        if (header[1] && !read_exact(payload, header[1])) fatal("short read", E_FAIL);
+        if (header[0] == OP_QUIT) break;
+        if (!device && header[0] != OP_TARGET) fatal("a call before the render target", E_FAIL);
+        execute(header[0], payload, header[1]);
+        fflush(stderr);
+    }
+    release_target();
+    if (d3d) IDirect3D7_Release(d3d);
+    if (ddraw) IDirectDraw7_Release(ddraw);
+    DestroyWindow(window);
+    return 0;
+}

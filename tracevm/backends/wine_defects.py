@@ -1,0 +1,96 @@
+"""wined3d's known fixed-function defects, predicted from a draw's texture stage states.
+
+Each defect was measured on Wine 8.0 / Mesa 22.3 (llvmpipe and softpipe) against
+hand-computed values and Wine's own Windows-run expectations; docs/WINE_BACKEND.md has the
+evidence and the tests in ``tests/test_wine_backend.py`` re-measure each one. The wine
+backend records, per presented frame, every draw that hits one, so ``tracevm compare`` can
+say "wined3d limitation" instead of reporting a bare difference.
+
+The stage numbering is D3D's; only the enabled stages (before the first COLOROP DISABLE)
+count, as in wined3d (utils.c ``wined3d_ffp_get_fs_settings`` stops there).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from ..spec import enums
+
+_E = enums.value_of
+TA_SELECT = 0xF
+TA_TEXTURE = 2
+TA_TFACTOR = 3
+
+
+def _top(name: str) -> int:
+    return _E("D3DTOP_" + name)
+
+
+@dataclass(frozen=True)
+class Defect:
+    """One known wined3d defect. ``key`` is stable (tests and docs use it)."""
+
+    key: str
+    summary: str
+
+
+TEXTURE_UNSAMPLED = Defect(
+    "blend-texture-alpha-unsampled",
+    "BLENDTEXTUREALPHA(PM) in a stage none of whose arguments reads D3DTA_TEXTURE: wined3d "
+    "does not sample the stage's texture and blends with (0,0,0,1)")
+SHADER_COMPILE = Defect(
+    "ffp-shader-compile-failure",
+    "wined3d's generated fragment shader does not compile (an alpha op BLENDTEXTUREALPHA(PM) "
+    "without a TEXTURE argument, or BLENDFACTORALPHA with no TFACTOR read anywhere); the "
+    "draw is lost and only Wine's err:d3d log says so")
+PREMODULATE = Defect(
+    "premodulate-as-selectarg2",
+    "wined3d does not implement D3DTOP_PREMODULATE: it computes SELECTARG2")
+SYSMEM_TARGET = Defect(
+    "hal-sysmem-target",
+    "a HAL device cannot render to a system-memory surface (D3DERR_SURFACENOTINVIDMEM); the "
+    "replayer renders to video memory")
+
+ALL = (TEXTURE_UNSAMPLED, SHADER_COMPILE, PREMODULATE, SYSMEM_TARGET)
+
+
+def _args(st: dict, group: str) -> tuple:
+    return (st[f"D3DTSS_{group}ARG1"], st[f"D3DTSS_{group}ARG2"])
+
+
+def enabled(stages: list) -> list:
+    out = []
+    for st in stages:
+        if st["D3DTSS_COLOROP"] == _top("DISABLE"):
+            break
+        out.append(st)
+    return out
+
+
+def find(stages: list, textures: list) -> list:
+    """``[(stage, Defect), ...]`` for the stage states ``stages`` (8 dicts of D3DTSS name ->
+    value) with ``textures`` bound (None = no texture)."""
+    blend_tex = (_top("BLENDTEXTUREALPHA"), _top("BLENDTEXTUREALPHAPM"))
+    on = enabled(stages)
+    reads_tfactor = any((a & TA_SELECT) == TA_TFACTOR for st in on
+                        for g in ("COLOR", "ALPHA") for a in _args(st, g))
+    found = []
+    for k, st in enumerate(on):
+        cop, aop = st["D3DTSS_COLOROP"], st["D3DTSS_ALPHAOP"]
+        if cop in (_top("BUMPENVMAP"), _top("BUMPENVMAPLUMINANCE")):
+            continue   # a bump stage's own ops are not generated (Wine glsl_shader.c)
+        reads_tex = any((a & TA_SELECT) == TA_TEXTURE for g in ("COLOR", "ALPHA")
+                        for a in _args(st, g))
+        has_tex = k < len(textures) and textures[k] is not None
+        alpha_runs = aop != _top("DISABLE") and cop != _top("DOTPRODUCT3")
+        if alpha_runs and aop in blend_tex and not any(
+                (a & TA_SELECT) == TA_TEXTURE for a in _args(st, "ALPHA")):
+            found.append((k, SHADER_COMPILE))
+        elif alpha_runs and aop == _top("BLENDFACTORALPHA") and not reads_tfactor:
+            found.append((k, SHADER_COMPILE))
+        elif cop == _top("BLENDFACTORALPHA") and not reads_tfactor:
+            found.append((k, SHADER_COMPILE))
+        if has_tex and not reads_tex and (cop in blend_tex or (alpha_runs and aop in blend_tex)):
+            found.append((k, TEXTURE_UNSAMPLED))
+        if cop == _top("PREMODULATE") or (alpha_runs and aop == _top("PREMODULATE")):
+            found.append((k, PREMODULATE))
+    return found
