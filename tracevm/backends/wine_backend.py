@@ -93,7 +93,8 @@ class FrameReport:
             if (d.key, stage) in seen:
                 continue
             seen.add((d.key, stage))
-            out.append(f"wined3d limitation [{d.key}] at call {call_no}, stage {stage}: {d.summary}")
+            where = f"call {call_no}" + ("" if stage is None else f", stage {stage}")
+            out.append(f"wined3d limitation [{d.key}] at {where}: {d.summary}")
         for e in self.errors:
             out.append(f"wine: {e}")
         return out
@@ -174,12 +175,18 @@ class WineBackend(Backend):
     ``frame_reports``: one :class:`FrameReport` per :meth:`read`."""
 
     name = "wine"
+    #: wined3d draws into a ddraw target as if it had no alpha (wine_defects.TARGET_ALPHA):
+    #: frames carry alpha 255 and compare leaves the channel out
+    compares_alpha = False
 
-    def __init__(self, driver: Optional[str] = None):
+    def __init__(self, driver: Optional[str] = None, target_format: str = "X8R8G8B8"):
         try:
             self._session = session(driver)
         except WineUnavailable as exc:
             raise WineBackendError(f"Wine is not usable: {exc}") from exc
+        if target_format not in ("X8R8G8B8", "A8R8G8B8"):
+            raise ValueError(f"target_format {target_format!r}: X8R8G8B8 or A8R8G8B8")
+        self.target_format = target_format
         self.renderer = f"wined3d (Wine, Mesa {self._session.driver})"
         self.frame_reports: list = []
         self._pending = FrameReport()
@@ -240,7 +247,8 @@ class WineBackend(Backend):
     # ------------------------------------------------------------ Backend interface
     def resize(self, width: int, height: int) -> None:
         self.width, self.height = int(width), int(height)
-        self._send("TARGET", _u32s(self.width, self.height))
+        self._send("TARGET", _u32s(self.width, self.height,
+                                   int(self.target_format == "A8R8G8B8")))
         if self.caps is None:
             self._send("CAPS", b"")
             self.caps = ""
@@ -295,6 +303,8 @@ class WineBackend(Backend):
             self._died("while sending a frame")
         bgra = np.frombuffer(data, np.uint8).reshape(h, w, 4)
         img = bgra[..., [2, 1, 0, 3]].copy()
+        if self.target_format == "X8R8G8B8":
+            img[..., 3] = 255   # the X byte is undefined
         report = self._pending
         for line in self._stderr_lines():
             if line.startswith("tvreplay: end of frame") or line.startswith("tvreplay: caps"):
@@ -400,7 +410,10 @@ class WineBackend(Backend):
                 v = 1   # Wine forces it on for DX6 devices (ddraw device.c); tracevm's rule
             else:
                 v = raw["render"][sd.name]
-                if v is None:
+                if v is None or (sd.name.startswith("D3DRENDERSTATE_STIPPLEPATTERN")
+                                 and v == sd.default):
+                    # wined3d does not implement the stipple pattern (E_NOTIMPL); its
+                    # default is the only value it can represent anyway
                     continue
                 v = _fbits(v) if isinstance(sd.type, FloatBits) else _dw(v)
             if self._rs.get(sd.value) != v:
@@ -460,3 +473,6 @@ class WineBackend(Backend):
         self._send("DRAW", body)
         for stage, defect in wine_defects.find(raw["stages"], raw["textures"]):
             self._pending.limitations.append((n, stage, defect))
+        r = call.raster
+        if r.blend and {r.src_blend, r.dst_blend} & wine_defects.DEST_ALPHA_FACTORS:
+            self._pending.limitations.append((n, None, wine_defects.TARGET_ALPHA))

@@ -50,7 +50,16 @@ SYSMEM_TARGET = Defect(
     "a HAL device cannot render to a system-memory surface (D3DERR_SURFACENOTINVIDMEM); the "
     "replayer renders to video memory")
 
-ALL = (TEXTURE_UNSAMPLED, SHADER_COMPILE, PREMODULATE, SYSMEM_TARGET)
+TARGET_ALPHA = Defect(
+    "ddraw-target-alpha",
+    "wined3d draws into a DirectDraw render target as if it had no alpha, even an A8R8G8B8 "
+    "one: fragments store alpha 1 and DESTALPHA / INVDESTALPHA blend factors read 1 / 0 "
+    "(Clear does store alpha); the wine backend's frames carry no alpha")
+
+ALL = (TEXTURE_UNSAMPLED, SHADER_COMPILE, PREMODULATE, SYSMEM_TARGET, TARGET_ALPHA)
+
+#: blend factors (RasterState names) that read the target's alpha
+DEST_ALPHA_FACTORS = frozenset({"dst_alpha", "one_minus_dst_alpha", "src_alpha_saturate"})
 
 
 def _args(st: dict, group: str) -> tuple:

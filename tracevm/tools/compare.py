@@ -50,9 +50,22 @@ class CompareReport:
     shape: tuple = (0, 0)
     notes: list = field(default_factory=list)
 
+    # frames over the tolerance that the wine backend attributes to known wined3d
+    # defects (tracevm.backends.wine_defects): frame index -> the limitation lines
+    limitations: dict = field(default_factory=dict)
+
     @property
     def passed(self) -> bool:
         return self.over == 0 and not self.notes
+
+    @property
+    def explained(self) -> bool:
+        """Every frame over the tolerance hit a documented wined3d limitation."""
+        return not self.passed and not self.notes and bool(self.limitations) and \
+            self.unexplained_over == 0
+
+    unexplained_over: int = 0
+    alpha_note: str = ""
 
 
 def compare_images(a, b, tolerance: int) -> CompareReport:
@@ -89,6 +102,12 @@ def compare_images(a, b, tolerance: int) -> CompareReport:
                          diff=diff, shape=(w, h))
 
 
+def _opaque(img):
+    out = np.array(img, copy=True)
+    out[..., 3] = 255
+    return out
+
+
 def _frames(result) -> list:
     return list(result.frames) if result.frames else [result.image]
 
@@ -104,16 +123,41 @@ def run_compare(trace_path, backends=("numpy", "gl"), tolerance: int = 2, size=N
     if len(backends) != 2:
         raise ValueError("compare needs exactly two backends")
     trace = trace_path if isinstance(trace_path, tv.Trace) else tv.load(trace_path)
-    results = [tv.run(trace, size=size, backend=name, gl_platform=gl_platform, gl_driver=gl_driver)
-               for name in backends]
+    results, reports = [], []
+    for name in backends:
+        if name == "wine":
+            # keep the backend to read what Wine said about each frame
+            be = tv.make_backend("wine", gl_driver=gl_driver)
+            try:
+                results.append(tv.run(trace, size=size, backend=be))
+            finally:
+                be.close()
+            reports.append(be.frame_reports)
+        else:
+            results.append(tv.run(trace, size=size, backend=name, gl_platform=gl_platform,
+                                  gl_driver=gl_driver))
+            reports.append(None)
     fa, fb = _frames(results[0]), _frames(results[1])
     notes = []
+    no_alpha = [n for n in backends if n == "wine"]
+    if no_alpha:
+        # wined3d stores no alpha in a DirectDraw target (wine_defects.TARGET_ALPHA)
+        fa = [_opaque(f) for f in fa]
+        fb = [_opaque(f) for f in fb]
     if len(fa) != len(fb):
         notes.append(f"frame counts differ: {backends[0]} {len(fa)}, {backends[1]} {len(fb)}")
     worst = None
+    limitations, unexplained = {}, 0
     for i, (ia, ib) in enumerate(zip(fa, fb)):
         rep = compare_images(ia, ib, tolerance)
         rep.frame = i if len(fa) > 1 else None
+        known = [line for r in reports if r is not None and i < len(r) for line in r[i].describe()
+                 if line.startswith("wined3d limitation")]
+        if rep.over:
+            if known:
+                limitations[i] = known
+            else:
+                unexplained += rep.over
         key = (max(rep.max_diff), rep.over)
         if worst is None or key > (max(worst.max_diff), worst.over):
             worst = rep
@@ -123,10 +167,26 @@ def run_compare(trace_path, backends=("numpy", "gl"), tolerance: int = 2, size=N
     worst.names = tuple(backends)
     worst.renderers = tuple(str(r.renderer) for r in results)
     worst.notes = notes
+    worst.limitations = limitations
+    if no_alpha:
+        worst.alpha_note = ("alpha not compared: wined3d limitation [ddraw-target-alpha] "
+                            "(the DirectDraw target stores no drawn alpha)")
+    worst.unexplained_over = unexplained
+    for r in reports:
+        # Wine's errors (err:d3d) count whether or not pixels differ; in a frame with a
+        # known defect they are its evidence, elsewhere a failure
+        for i, fr in enumerate(r or ()):
+            for e in fr.errors:
+                if fr.limitations:
+                    limitations.setdefault(i, [line for line in fr.describe()
+                                               if line.startswith("wined3d")])
+                    limitations[i].append(f"wine: {e}")
+                else:
+                    notes.append(f"frame {i}: wine: {e}")
     if diff_path:
         from .imagecmp import save_png
         save_png(str(diff_path), worst.diff)
-    return worst, (0 if worst.passed else 1)
+    return worst, (0 if worst.passed or worst.explained else 1)
 
 
 def format_report(report: CompareReport) -> str:
@@ -144,9 +204,20 @@ def format_report(report: CompareReport) -> str:
     x, y = report.worst
     if max(report.max_diff) > 0:
         lines.append(f"largest difference at (x={x}, y={y}): {a} {report.worst_a} vs {b} {report.worst_b}")
+    if report.alpha_note:
+        lines.append(report.alpha_note)
     for note in report.notes:
         lines.append(f"note: {note}")
-    lines.append("result: " + ("PASS" if report.passed else "FAIL (over tolerance)"))
+    for i, known in sorted(report.limitations.items()):
+        for line in known:
+            lines.append(f"frame {i}: {line}")
+    if report.passed:
+        lines.append("result: PASS")
+    elif report.explained:
+        lines.append("result: DIFFERS where wined3d limitation(s) apply (see above); no "
+                     "other difference")
+    else:
+        lines.append("result: FAIL (over tolerance)")
     return "\n".join(lines)
 
 

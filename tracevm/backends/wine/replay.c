@@ -5,7 +5,7 @@
  *
  * The device is what a DX7 application would create: DirectDrawCreateEx, a normal
  * cooperative level on a hidden window, an offscreen plain X8R8G8B8 surface in video memory
- * with a Z-buffer attached (a HAL device cannot render to a system-memory target on
+ * (or A8R8G8B8 on request) with a Z-buffer attached (a HAL device cannot render to a system-memory target on
  * wined3d), and IDirect3D7::CreateDevice(IID_IDirect3DHALDevice).
  *
  * Stream (stdin, little-endian): records of u32 opcode, u32 payload size, payload. Replies
@@ -60,6 +60,13 @@ static void report(const char *what, DWORD call, HRESULT hr)
             (unsigned long)call, what, (unsigned long)hr);
 }
 
+static void report_state(const char *what, DWORD call, DWORD stage, DWORD state, DWORD value, HRESULT hr)
+{
+    fprintf(stderr, "tvreplay: error: call %lu: %s(%lu, %lu, 0x%lx) failed, hr 0x%08lx\n",
+            (unsigned long)call, what, (unsigned long)stage, (unsigned long)state,
+            (unsigned long)value, (unsigned long)hr);
+}
+
 static BOOL read_exact(void *buf, size_t n)
 {
     return fread(buf, 1, n, stdin) == n;
@@ -109,7 +116,8 @@ static void release_target(void)
     target = NULL;
 }
 
-static void create_target(DWORD w, DWORD h)
+/* format 0: X8R8G8B8 (what wined3d renders to faithfully), 1: A8R8G8B8 */
+static void create_target(DWORD w, DWORD h, DWORD format)
 {
     DDSURFACEDESC2 desc;
     HRESULT hr;
@@ -127,6 +135,11 @@ static void create_target(DWORD w, DWORD h)
     desc.ddpfPixelFormat.dwRBitMask = 0x00ff0000;
     desc.ddpfPixelFormat.dwGBitMask = 0x0000ff00;
     desc.ddpfPixelFormat.dwBBitMask = 0x000000ff;
+    if (format == 1)
+    {
+        desc.ddpfPixelFormat.dwFlags |= DDPF_ALPHAPIXELS;
+        desc.ddpfPixelFormat.dwRGBAlphaBitMask = 0xff000000;
+    }
     hr = IDirectDraw7_CreateSurface(ddraw, &desc, &target, NULL);
     if (FAILED(hr)) fatal("CreateSurface(render target)", hr);
 
@@ -314,7 +327,7 @@ static void execute(DWORD op, const unsigned char *p, DWORD size)
     switch (op)
     {
     case OP_TARGET:
-        create_target(u32(p), u32(p + 4));
+        create_target(u32(p), u32(p + 4), size >= 12 ? u32(p + 8) : 0);
         break;
     case OP_CAPS:
         print_caps();
@@ -338,11 +351,11 @@ static void execute(DWORD op, const unsigned char *p, DWORD size)
     }
     case OP_TSS:
         hr = IDirect3DDevice7_SetTextureStageState(device, u32(p + 4), u32(p + 8), u32(p + 12));
-        if (FAILED(hr)) report("SetTextureStageState", call, hr);
+        if (FAILED(hr)) report_state("SetTextureStageState", call, u32(p + 4), u32(p + 8), u32(p + 12), hr);
         break;
     case OP_RS:
         hr = IDirect3DDevice7_SetRenderState(device, u32(p + 4), u32(p + 8));
-        if (FAILED(hr)) report("SetRenderState", call, hr);
+        if (FAILED(hr)) report_state("SetRenderState", call, 0, u32(p + 4), u32(p + 8), hr);
         break;
     case OP_TRANSFORM:
         hr = IDirect3DDevice7_SetTransform(device, u32(p + 4), (D3DMATRIX *)(p + 8));
