@@ -56,7 +56,13 @@ TARGET_ALPHA = Defect(
     "one: fragments store alpha 1 and DESTALPHA / INVDESTALPHA blend factors read 1 / 0 "
     "(Clear does store alpha); the wine backend's frames carry no alpha")
 
-ALL = (TEXTURE_UNSAMPLED, SHADER_COMPILE, PREMODULATE, SYSMEM_TARGET, TARGET_ALPHA)
+X8L8V8U8_DECODE = Defect(
+    "x8l8v8u8-biased-decode",
+    "wined3d decodes X8L8V8U8 du/dv as GL signed bytes, (2b + 1) / 255, so 0 reads +1/255 and "
+    "127 reads 1.0 (V8U8 and L6V5U5 follow D3D's b / 127); bump offsets and colour reads "
+    "of the format differ by up to 1/255 of their range")
+
+ALL = (TEXTURE_UNSAMPLED, X8L8V8U8_DECODE, SHADER_COMPILE, PREMODULATE, SYSMEM_TARGET, TARGET_ALPHA)
 
 #: blend factors (RasterState names) that read the target's alpha
 DEST_ALPHA_FACTORS = frozenset({"dst_alpha", "one_minus_dst_alpha", "src_alpha_saturate"})
@@ -85,7 +91,13 @@ def find(stages: list, textures: list) -> list:
     found = []
     for k, st in enumerate(on):
         cop, aop = st["D3DTSS_COLOROP"], st["D3DTSS_ALPHAOP"]
-        if cop in (_top("BUMPENVMAP"), _top("BUMPENVMAPLUMINANCE")):
+        tex = textures[k] if k < len(textures) else None
+        bump = cop in (_top("BUMPENVMAP"), _top("BUMPENVMAPLUMINANCE"))
+        if tex is not None and getattr(tex, "format", "") == "X8L8V8U8" and (
+                bump or any((a & TA_SELECT) == TA_TEXTURE for g in ("COLOR", "ALPHA")
+                            for a in _args(st, g))):
+            found.append((k, X8L8V8U8_DECODE))
+        if bump:
             continue   # a bump stage's own ops are not generated (Wine glsl_shader.c)
         reads_tex = any((a & TA_SELECT) == TA_TEXTURE for g in ("COLOR", "ALPHA")
                         for a in _args(st, g))

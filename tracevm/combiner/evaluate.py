@@ -131,7 +131,14 @@ class _Texels:
         if ls is not None:
             # BUMPENVMAPLUMINANCE: Wine scales all four components (semantics.md §2.4).
             val = val * ls[None, :]
-        if val is self.raw_cache.get(u):
+        if tex is not None and tex.is_bump and self.api == "d3d":
+            # A signed (DUDV) texel read as an ordinary D3D argument keeps its sign until
+            # the op's result is clamped: Wine's Windows-run test_signed_formats (ddraw7.c,
+            # d3d9 visual.c) draws BLENDFACTORALPHA(TEXTURE, TFACTOR 0x80ffffff) of du = -1
+            # as 0x01, not the 0x80 a clamped 0 would give. R = du, G = dv, B = L (1 for
+            # V8U8, texture.py), A = 1.
+            val = self.quant(val if val is not self.raw_cache.get(u) else val.copy())
+        elif val is self.raw_cache.get(u):
             # The raw texel is read again only through this cache entry, so clamp it in
             # place and forget it (a later raw() read samples afresh).
             del self.raw_cache[u]

@@ -15,13 +15,14 @@ alpha                0, 0, 0, A        (GL table 3.21 expansion)
 luminance            L, L, L, 1
 luminance_alpha      L, L, L, A
 intensity            I, I, I, I
-dudv                 du, dv, 0, 1      (signed, [-1, 1])
+dudv                 du, dv, B, 1      (signed, [-1, 1]); B = 1 for D3D V8U8, 0 for GL DUDV
 dudvl                du, dv, L, 1      (signed du/dv, unsigned L)
 ===================  =====================================================
 
 Signed-byte conversion -- the sources disagree (semantics.md §2 "Formats"):
 D3D formats (V8U8, X8L8V8U8) use the D3D10 SNORM rule ``max(b / 127, -1)``; L6V5U5's 5-bit
-fields use ``max(b / 15, -1)``. GL_BYTE data (GL_DUDV_ATI) uses GL 1.x's table 2.9 rule
+fields are widened to 8 bits first (:func:`_widen5`), as Wine's Windows-run expectations
+require. GL_BYTE data (GL_DUDV_ATI) uses GL 1.x's table 2.9 rule
 ``(2b + 1) / 255``, which is also what Mesa fetches for DU8DV8 (no exact zero).
 """
 from __future__ import annotations
@@ -104,6 +105,15 @@ def _signed(field_bits: np.ndarray, bits: int) -> np.ndarray:
     return np.where(f >= (1 << (bits - 1)), f - (1 << bits), f)
 
 
+def _widen5(v: np.ndarray) -> np.ndarray:
+    """A signed 5-bit du/dv widened to 8 bits: shifted up 3, positive values with their top
+    magnitude bits replicated below (15 -> 127, -15 -> -120, -16 -> -128). Wine's
+    Windows-run test_signed_formats (ddraw7.c) expects L6V5U5's -15 through
+    BLENDFACTORALPHA(TEXTURE, TFACTOR 0x80ffffff) as 0x07, as V8U8's -120: a plain
+    b / 15 (-1.0, 0x00) misses it by more than the test's slop of 4."""
+    return np.where(v > 0, v * 8 + (v >> 1), v * 8)
+
+
 def _snorm_d3d(v: np.ndarray, bits: int) -> np.ndarray:
     m = (1 << (bits - 1)) - 1
     return np.maximum(v / m, -1.0)
@@ -141,13 +151,15 @@ def decode_d3d(fmt: str, texels: np.ndarray, width: int, height: int) -> np.ndar
         lum = unorm(0, 8)
         ch = [lum, lum, lum, unorm(8, 8)]
     elif fmt == "V8U8":
-        ch = [_snorm_d3d(_signed(field_(0, 8), 8), 8), _snorm_d3d(_signed(field_(8, 8), 8), 8), zero, one]
+        # V8U8 has no L: its third channel reads 1, as Windows drivers draw it (Wine's
+        # Windows-run test_signed_formats expects blue 0xff from V8U8 through a colour op)
+        ch = [_snorm_d3d(_signed(field_(0, 8), 8), 8), _snorm_d3d(_signed(field_(8, 8), 8), 8), one, one]
     elif fmt == "X8L8V8U8":
         ch = [_snorm_d3d(_signed(field_(0, 8), 8), 8), _snorm_d3d(_signed(field_(8, 8), 8), 8),
               unorm(16, 8), one]
     elif fmt == "L6V5U5":
-        ch = [_snorm_d3d(_signed(field_(0, 5), 5), 5), _snorm_d3d(_signed(field_(5, 5), 5), 5),
-              unorm(10, 6), one]
+        ch = [_snorm_d3d(_widen5(_signed(field_(0, 5), 5)), 8),
+              _snorm_d3d(_widen5(_signed(field_(5, 5), 5)), 8), unorm(10, 6), one]
     else:  # pragma: no cover - the device validates the name first
         raise ValueError(f"unknown D3D format {fmt}")
     return np.stack(ch).astype(np.float32)[:, None, :, :]
