@@ -189,6 +189,7 @@ class WineBackend(Backend):
         self.target_format = target_format
         self.renderer = f"wined3d (Wine, Mesa {self._session.driver})"
         self.frame_reports: list = []
+        self.draw_calls: list = []   # call number of every draw sent, in order
         self._pending = FrameReport()
         self._out = bytearray()
         self._proc = self._session.popen()
@@ -471,6 +472,7 @@ class WineBackend(Backend):
             ib = np.asarray(idx, np.uint16).astype("<u2").tobytes()
             body += ib + b"\0" * (len(ib) % 4)
         self._send("DRAW", body)
+        self.draw_calls.append(n)
         for stage, defect in wine_defects.find(raw["stages"], raw["textures"]):
             self._pending.limitations.append((n, stage, defect))
         r = call.raster

@@ -35,16 +35,20 @@ class Defect:
 
 TEXTURE_UNSAMPLED = Defect(
     "blend-texture-alpha-unsampled",
-    "BLENDTEXTUREALPHA(PM) in a stage none of whose arguments reads D3DTA_TEXTURE: wined3d "
-    "does not sample the stage's texture and blends with (0,0,0,1)")
+    "BLENDTEXTUREALPHA(PM) in a stage none of whose arguments reads D3DTA_TEXTURE: reported "
+    "(wined3d samples no texture and blends with (0,0,0,1)); not reproduced by tracevm's "
+    "measurements, where such a COLOROP blends with the real texel -- kept for reference, "
+    "never predicted")
 SHADER_COMPILE = Defect(
     "ffp-shader-compile-failure",
     "wined3d's generated fragment shader does not compile (an alpha op BLENDTEXTUREALPHA(PM) "
     "without a TEXTURE argument, or BLENDFACTORALPHA with no TFACTOR read anywhere); the "
     "draw is lost and only Wine's err:d3d log says so")
 PREMODULATE = Defect(
-    "premodulate-as-selectarg2",
-    "wined3d does not implement D3DTOP_PREMODULATE: it computes SELECTARG2")
+    "premodulate-unimplemented",
+    "wined3d does not implement D3DTOP_PREMODULATE: the stage passes D3DTA_CURRENT through "
+    "(the same as SELECTARG2 with the default ARG2 = CURRENT) and the next stage's texel "
+    "is not premodulated")
 SYSMEM_TARGET = Defect(
     "hal-sysmem-target",
     "a HAL device cannot render to a system-memory surface (D3DERR_SURFACENOTINVIDMEM); the "
@@ -62,7 +66,13 @@ X8L8V8U8_DECODE = Defect(
     "127 reads 1.0 (V8U8 and L6V5U5 follow D3D's b / 127); bump offsets and colour reads "
     "of the format differ by up to 1/255 of their range")
 
-ALL = (TEXTURE_UNSAMPLED, X8L8V8U8_DECODE, SHADER_COMPILE, PREMODULATE, SYSMEM_TARGET, TARGET_ALPHA)
+BUMP_LUMINANCE_NO_TEXTURE = Defect(
+    "bump-luminance-without-texture",
+    "BUMPENVMAPLUMINANCE on a stage without a texture: tracevm makes it a pass-through "
+    "(lower_d3d); wined3d's result is not that and not explained yet (the following "
+    "stage drew black in one measured case and as tracevm in another)")
+
+ALL = (TEXTURE_UNSAMPLED, X8L8V8U8_DECODE, BUMP_LUMINANCE_NO_TEXTURE, SHADER_COMPILE, PREMODULATE, SYSMEM_TARGET, TARGET_ALPHA)
 
 #: blend factors (RasterState names) that read the target's alpha
 DEST_ALPHA_FACTORS = frozenset({"dst_alpha", "one_minus_dst_alpha", "src_alpha_saturate"})
@@ -98,10 +108,9 @@ def find(stages: list, textures: list) -> list:
                             for a in _args(st, g))):
             found.append((k, X8L8V8U8_DECODE))
         if bump:
+            if tex is None and cop == _top("BUMPENVMAPLUMINANCE") and k + 1 < len(on):
+                found.append((k, BUMP_LUMINANCE_NO_TEXTURE))
             continue   # a bump stage's own ops are not generated (Wine glsl_shader.c)
-        reads_tex = any((a & TA_SELECT) == TA_TEXTURE for g in ("COLOR", "ALPHA")
-                        for a in _args(st, g))
-        has_tex = k < len(textures) and textures[k] is not None
         alpha_runs = aop != _top("DISABLE") and cop != _top("DOTPRODUCT3")
         if alpha_runs and aop in blend_tex and not any(
                 (a & TA_SELECT) == TA_TEXTURE for a in _args(st, "ALPHA")):
@@ -110,8 +119,6 @@ def find(stages: list, textures: list) -> list:
             found.append((k, SHADER_COMPILE))
         elif cop == _top("BLENDFACTORALPHA") and not reads_tfactor:
             found.append((k, SHADER_COMPILE))
-        if has_tex and not reads_tex and (cop in blend_tex or (alpha_runs and aop in blend_tex)):
-            found.append((k, TEXTURE_UNSAMPLED))
         if cop == _top("PREMODULATE") or (alpha_runs and aop == _top("PREMODULATE")):
             found.append((k, PREMODULATE))
     return found
