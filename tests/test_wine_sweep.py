@@ -2,8 +2,7 @@
 the numpy pipeline against Wine's wined3d (on Mesa llvmpipe), all setups drawn by one
 replayer process as one trace of 4x4 cells.
 
-Every cell must agree within 1/255 per channel (RGB: wined3d keeps no drawn alpha in a
-DirectDraw target, wine_defects.TARGET_ALPHA) once the documented wined3d defects are
+Every cell must agree within 1/255 in R, G and B once the documented wined3d defects are
 taken into account -- not by skipping the cells they touch, but by rendering those cells
 again in numpy with the defect's model applied (wined3d's PREMODULATE passes CURRENT
 through; see _emulate), so a cell that
@@ -110,3 +109,18 @@ def test_compile_failures_are_reported_by_wine(run):
     n = sum(1 for d in per_cell if any(x is wine_defects.SHADER_COMPILE for _, x in d))
     assert n > 0
     assert any("err:d3d" in e and "error" in e for e in report.errors)
+
+
+@pytest.mark.xfail(strict=True, reason="open: the alpha of 5 cells differs (numpy vs wined3d) "
+                   "and is not explained yet -- see docs/WINE_BACKEND.md")
+def test_alpha_agrees(run):
+    sweep, pool, wine, per_cell, report = run
+    numpy_img = tv.run(tv.loads(ds.trace_text(sweep, pool), name="sweep.trace")).image
+    bad = []
+    for i in range(len(sweep)):
+        if per_cell[i]:
+            continue
+        x, y = ds.cell_origin(i)
+        if abs(int(wine[y + 1, x + 1, 3]) - int(numpy_img[y + 1, x + 1, 3])) > TOL:
+            bad.append(i)
+    assert not bad, bad

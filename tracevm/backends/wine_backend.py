@@ -9,7 +9,7 @@ Like apitrace's retrace, the work is split in two:
   application passed them, clears, draws and frame dumps -- sending only what changed since
   the previous draw;
 * ``backends/wine/replay.c`` (compiled with mingw on first use, :mod:`.wine_env`) executes
-  the stream against ``IDirect3DDevice7`` on an A8R8G8B8 video-memory offscreen target and
+  the stream against ``IDirect3DDevice7`` on an A8R8G8B8 (or X8R8G8B8) video-memory offscreen target and
   writes every presented frame back.
 
 Per frame the backend keeps :class:`FrameReport`: Wine's ``err:`` lines and the replayer's
@@ -40,7 +40,7 @@ __all__ = ["WineBackend", "WineBackendError", "FrameReport", "wine_available"]
 
 OP = {"TARGET": 1, "TEXTURE": 2, "SETTEXTURE": 3, "TSS": 4, "RS": 5, "TRANSFORM": 6,
       "LIGHT": 7, "LIGHTENABLE": 8, "MATERIAL": 9, "VIEWPORT": 10, "CLEAR": 11, "DRAW": 12,
-      "DUMP": 13, "FREE": 14, "QUIT": 15, "CAPS": 16}
+      "DUMP": 13, "FREE": 14, "QUIT": 15, "CAPS": 16, "PROBE_SYSMEM": 17}
 NULL_TEXTURE = 0xFFFFFFFF
 MAX_TEXTURES = 4096
 
@@ -175,11 +175,7 @@ class WineBackend(Backend):
     ``frame_reports``: one :class:`FrameReport` per :meth:`read`."""
 
     name = "wine"
-    #: wined3d draws into a ddraw target as if it had no alpha (wine_defects.TARGET_ALPHA):
-    #: frames carry alpha 255 and compare leaves the channel out
-    compares_alpha = False
-
-    def __init__(self, driver: Optional[str] = None, target_format: str = "X8R8G8B8"):
+    def __init__(self, driver: Optional[str] = None, target_format: str = "A8R8G8B8"):
         try:
             self._session = session(driver)
         except WineUnavailable as exc:
@@ -187,9 +183,12 @@ class WineBackend(Backend):
         if target_format not in ("X8R8G8B8", "A8R8G8B8"):
             raise ValueError(f"target_format {target_format!r}: X8R8G8B8 or A8R8G8B8")
         self.target_format = target_format
+        # an X8R8G8B8 target has no alpha to compare (its X byte is undefined)
+        self.compares_alpha = target_format == "A8R8G8B8"
         self.renderer = f"wined3d (Wine, Mesa {self._session.driver})"
         self.frame_reports: list = []
         self.draw_calls: list = []   # call number of every draw sent, in order
+        self.probes: list = []       # answers to probe_sysmem_target()
         self._pending = FrameReport()
         self._out = bytearray()
         self._proc = self._session.popen()
@@ -312,6 +311,9 @@ class WineBackend(Backend):
                 if line.startswith("tvreplay: caps"):
                     self.caps = line[len("tvreplay: caps "):]
                 continue
+            if line.startswith("tvreplay: probe"):
+                self.probes.append(line[len("tvreplay: probe "):].strip())
+                continue
             if line.startswith(("tvreplay: error", "tvreplay: note")) or "err:" in line:
                 report.errors.append(line.strip())
         self.frame_reports.append(report)
@@ -340,6 +342,14 @@ class WineBackend(Backend):
             self.close()
         except Exception:
             pass
+
+    def probe_sysmem_target(self) -> str:
+        """Ask the replayer to create a HAL device on a system-memory target (the
+        SYSMEM_TARGET defect); returns its HRESULT line. Call before the first draw."""
+        self._send("PROBE_SYSMEM", b"")
+        self.read()
+        self.frame_reports.pop()
+        return self.probes[-1] if self.probes else ""
 
     # ------------------------------------------------------------ draws
     def _set_viewport(self, vp) -> None:
@@ -475,6 +485,3 @@ class WineBackend(Backend):
         self.draw_calls.append(n)
         for stage, defect in wine_defects.find(raw["stages"], raw["textures"]):
             self._pending.limitations.append((n, stage, defect))
-        r = call.raster
-        if r.blend and {r.src_blend, r.dst_blend} & wine_defects.DEST_ALPHA_FACTORS:
-            self._pending.limitations.append((n, None, wine_defects.TARGET_ALPHA))

@@ -54,12 +54,6 @@ SYSMEM_TARGET = Defect(
     "a HAL device cannot render to a system-memory surface (D3DERR_SURFACENOTINVIDMEM); the "
     "replayer renders to video memory")
 
-TARGET_ALPHA = Defect(
-    "ddraw-target-alpha",
-    "wined3d draws into a DirectDraw render target as if it had no alpha, even an A8R8G8B8 "
-    "one: fragments store alpha 1 and DESTALPHA / INVDESTALPHA blend factors read 1 / 0 "
-    "(Clear does store alpha); the wine backend's frames carry no alpha")
-
 X8L8V8U8_DECODE = Defect(
     "x8l8v8u8-biased-decode",
     "wined3d decodes X8L8V8U8 du/dv as GL signed bytes, (2b + 1) / 255, so 0 reads +1/255 and "
@@ -72,11 +66,7 @@ BUMP_LUMINANCE_NO_TEXTURE = Defect(
     "(lower_d3d); wined3d's result is not that and not explained yet (the following "
     "stage drew black in one measured case and as tracevm in another)")
 
-ALL = (TEXTURE_UNSAMPLED, X8L8V8U8_DECODE, BUMP_LUMINANCE_NO_TEXTURE, SHADER_COMPILE, PREMODULATE, SYSMEM_TARGET, TARGET_ALPHA)
-
-#: blend factors (RasterState names) that read the target's alpha
-DEST_ALPHA_FACTORS = frozenset({"dst_alpha", "one_minus_dst_alpha", "src_alpha_saturate"})
-
+ALL = (TEXTURE_UNSAMPLED, X8L8V8U8_DECODE, BUMP_LUMINANCE_NO_TEXTURE, SHADER_COMPILE, PREMODULATE, SYSMEM_TARGET)
 
 def _args(st: dict, group: str) -> tuple:
     return (st[f"D3DTSS_{group}ARG1"], st[f"D3DTSS_{group}ARG2"])

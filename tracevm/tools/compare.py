@@ -123,7 +123,7 @@ def run_compare(trace_path, backends=("numpy", "gl"), tolerance: int = 2, size=N
     if len(backends) != 2:
         raise ValueError("compare needs exactly two backends")
     trace = trace_path if isinstance(trace_path, tv.Trace) else tv.load(trace_path)
-    results, reports = [], []
+    results, reports, no_alpha = [], [], []
     for name in backends:
         if name == "wine":
             # keep the backend to read what Wine said about each frame
@@ -133,15 +133,16 @@ def run_compare(trace_path, backends=("numpy", "gl"), tolerance: int = 2, size=N
             finally:
                 be.close()
             reports.append(be.frame_reports)
+            if not be.compares_alpha:
+                no_alpha.append(name)
         else:
             results.append(tv.run(trace, size=size, backend=name, gl_platform=gl_platform,
                                   gl_driver=gl_driver))
             reports.append(None)
     fa, fb = _frames(results[0]), _frames(results[1])
     notes = []
-    no_alpha = [n for n in backends if n == "wine"]
     if no_alpha:
-        # wined3d stores no alpha in a DirectDraw target (wine_defects.TARGET_ALPHA)
+        # an X8R8G8B8 target keeps no alpha
         fa = [_opaque(f) for f in fa]
         fb = [_opaque(f) for f in fb]
     if len(fa) != len(fb):
@@ -169,8 +170,7 @@ def run_compare(trace_path, backends=("numpy", "gl"), tolerance: int = 2, size=N
     worst.notes = notes
     worst.limitations = limitations
     if no_alpha:
-        worst.alpha_note = ("alpha not compared: wined3d limitation [ddraw-target-alpha] "
-                            "(the DirectDraw target stores no drawn alpha)")
+        worst.alpha_note = "alpha not compared: the wine target is X8R8G8B8"
     worst.unexplained_over = unexplained
     for r in reports:
         # Wine's errors (err:d3d) count whether or not pixels differ; in a frame with a

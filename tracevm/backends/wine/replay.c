@@ -31,7 +31,8 @@
 enum {
     OP_TARGET = 1, OP_TEXTURE = 2, OP_SETTEXTURE = 3, OP_TSS = 4, OP_RS = 5,
     OP_TRANSFORM = 6, OP_LIGHT = 7, OP_LIGHTENABLE = 8, OP_MATERIAL = 9, OP_VIEWPORT = 10,
-    OP_CLEAR = 11, OP_DRAW = 12, OP_DUMP = 13, OP_FREE = 14, OP_QUIT = 15, OP_CAPS = 16
+    OP_CLEAR = 11, OP_DRAW = 12, OP_DUMP = 13, OP_FREE = 14, OP_QUIT = 15, OP_CAPS = 16,
+    OP_PROBE_SYSMEM = 17
 };
 
 #define MAX_TEXTURES 4096
@@ -116,7 +117,7 @@ static void release_target(void)
     target = NULL;
 }
 
-/* format 0: X8R8G8B8 (what wined3d renders to faithfully), 1: A8R8G8B8 */
+/* format 0: X8R8G8B8, 1: A8R8G8B8 (the wine backend's default: it keeps drawn alpha) */
 static void create_target(DWORD w, DWORD h, DWORD format)
 {
     DDSURFACEDESC2 desc;
@@ -182,6 +183,37 @@ static void print_caps(void)
             (unsigned long)caps.dwTextureOpCaps, caps.wMaxTextureBlendStages,
             caps.wMaxSimultaneousTextures, (unsigned long)caps.dwMaxTextureWidth,
             (unsigned long)caps.dwMaxTextureHeight);
+}
+
+/* Whether a HAL device renders to a system-memory target (wined3d: it does not). */
+static void probe_sysmem(void)
+{
+    DDSURFACEDESC2 desc;
+    IDirectDrawSurface7 *surface;
+    IDirect3DDevice7 *dev;
+    HRESULT hr;
+
+    memset(&desc, 0, sizeof(desc));
+    desc.dwSize = sizeof(desc);
+    desc.dwFlags = DDSD_CAPS | DDSD_WIDTH | DDSD_HEIGHT | DDSD_PIXELFORMAT;
+    desc.dwWidth = desc.dwHeight = 64;
+    desc.ddsCaps.dwCaps = DDSCAPS_OFFSCREENPLAIN | DDSCAPS_3DDEVICE | DDSCAPS_SYSTEMMEMORY;
+    desc.ddpfPixelFormat.dwSize = sizeof(desc.ddpfPixelFormat);
+    desc.ddpfPixelFormat.dwFlags = DDPF_RGB;
+    desc.ddpfPixelFormat.dwRGBBitCount = 32;
+    desc.ddpfPixelFormat.dwRBitMask = 0x00ff0000;
+    desc.ddpfPixelFormat.dwGBitMask = 0x0000ff00;
+    desc.ddpfPixelFormat.dwBBitMask = 0x000000ff;
+    hr = IDirectDraw7_CreateSurface(ddraw, &desc, &surface, NULL);
+    if (FAILED(hr))
+    {
+        fprintf(stderr, "tvreplay: probe sysmem-target surface hr 0x%08lx\n", (unsigned long)hr);
+        return;
+    }
+    hr = IDirect3D7_CreateDevice(d3d, &IID_IDirect3DHALDevice, surface, &dev);
+    fprintf(stderr, "tvreplay: probe sysmem-target device hr 0x%08lx\n", (unsigned long)hr);
+    if (SUCCEEDED(hr)) IDirect3DDevice7_Release(dev);
+    IDirectDrawSurface7_Release(surface);
 }
 
 /* payload: id, pixel-format flags, bit count, 4 masks, bytes per texel, width, height,
@@ -332,6 +364,9 @@ static void execute(DWORD op, const unsigned char *p, DWORD size)
     case OP_CAPS:
         print_caps();
         break;
+    case OP_PROBE_SYSMEM:
+        probe_sysmem();
+        break;
     case OP_TEXTURE:
         create_texture(p, size);
         break;
@@ -441,7 +476,7 @@ int main(void)
         }
         if (header[1] && !read_exact(payload, header[1])) fatal("short read", E_FAIL);
         if (header[0] == OP_QUIT) break;
-        if (!device && header[0] != OP_TARGET) fatal("a call before the render target", E_FAIL);
+        if (!device && header[0] != OP_TARGET && header[0] != OP_PROBE_SYSMEM) fatal("a call before the render target", E_FAIL);
         execute(header[0], payload, header[1]);
         fflush(stderr);
     }
