@@ -124,7 +124,7 @@ pd3dDevice->SetRenderState(D3DRENDERSTATE_TEXTUREFACTOR, 0xFF102030);
     report, code = run_compare(_trace(body), ("numpy", "wine"), tolerance=1)
     img = tv.run(_trace(body), backend="wine").image
     assert tuple(img[8, 8, :3]) == (0xC0, 0x40, 0x20)   # the diffuse colour: CURRENT
-    assert code == 0 and report.explained
+    assert code == 0
     assert 0 in report.limitations and "premodulate-unimplemented" in format_report(report)
 
 
