@@ -42,6 +42,10 @@ _LIGHT_TYPE = {"D3DLIGHT_POINT": "point", "D3DLIGHT_SPOT": "spot", "D3DLIGHT_DIR
                "D3DLIGHT_PARALLELPOINT": "directional"}
 
 
+# the stage-0 states D3D6's legacy TEXTUREMAPBLEND owns
+_LEGACY_OWNED = frozenset(f"D3DTSS_{g}{k}" for g in ("COLOR", "ALPHA") for k in ("OP", "ARG1", "ARG2"))
+
+
 def _name(family: str, value) -> str:
     return enums.name_of(family, value) or str(value)
 
@@ -70,6 +74,9 @@ class D3DDevice(Device):
         self.material = D3DMaterial()
         self.viewport = None
         self.in_scene = False
+        # D3D6's legacy texture blending (TEXTUREMAPBLEND): off until a SetRenderState
+        # changes the mode, as Wine's ddraw starts a device (see _apply_texturemapblend)
+        self.legacy_blend = False
         super().__init__(backend, **kw)
         self.on_resize()
 
@@ -133,6 +140,11 @@ class D3DDevice(Device):
             # ADDRESS sets U and V together (Wine ddraw device.c writes both).
             self.stage_states[stage]["D3DTSS_ADDRESSU"] = v
             self.stage_states[stage]["D3DTSS_ADDRESSV"] = v
+        if stage == 0 and sd.name in _LEGACY_OWNED and v != self.stage_states[0][sd.name]:
+            # changing a stage-0 state the legacy mode set ends legacy blending; setting
+            # the value it already has does not (Wine's Windows-run ddraw4.c
+            # test_texturemapblend: COLOROP MODULATE again keeps it, ALPHAOP SELECTARG2 ends it)
+            self.legacy_blend = False
         self.stage_states[stage][sd.name] = v
         return self._ok()
 
@@ -156,9 +168,14 @@ class D3DDevice(Device):
         v = self._check_value(sd, value, sd.name)
         if v is None:
             return self._invalid(f"{deref(value)!r} is not a valid value for {sd.name}")
+        old = self.render_states.get(state)
         self.render_states[state] = v
         if sd.name == "D3DRENDERSTATE_TEXTUREMAPBLEND":
-            self._apply_texturemapblend(v)
+            # setting the mode it already has does nothing -- not even when legacy blending
+            # was ended meanwhile (ddraw4.c test_texturemapblend); another mode starts it
+            if v != old:
+                self.legacy_blend = True
+                self._apply_texturemapblend(v)
         elif sd.unmodelled and v != sd.default:
             # the spec names the states whose effect tracevm does not model
             self._warn_once(sd.name, f"tracevm does not model {sd.unmodelled}; "
@@ -166,29 +183,51 @@ class D3DDevice(Device):
         return self._ok()
 
     def _apply_texturemapblend(self, mode: int) -> None:
-        """DX5 TEXTUREMAPBLEND expressed as stage-0 states, as DX6 drivers and Wine's
-        ddraw (device.c) do (semantics.md §1.4)."""
+        """D3D6's TEXTUREMAPBLEND as stage-0 states, as Wine's ddraw device.c maps each mode
+        (each writes only the states listed; what it leaves keeps its value):
+
+        ==============  ==========================================  ==============================
+        mode            colour                                      alpha
+        ==============  ==========================================  ==============================
+        MODULATE        MODULATE(TEXTURE, CURRENT)                  SELECTARG1 if the stage-0
+                                                                    texture has alpha, else
+                                                                    SELECTARG2 (TEXTURE, CURRENT)
+        ADD             ADD(TEXTURE, CURRENT)                       SELECTARG2, ARG2 CURRENT
+        MODULATEALPHA   MODULATE(TEXTURE, CURRENT)                  MODULATE(TEXTURE, CURRENT)
+        DECAL, COPY     SELECTARG1, ARG1 TEXTURE                    SELECTARG1, ARG1 TEXTURE
+        DECALALPHA      BLENDTEXTUREALPHA(TEXTURE, CURRENT)         SELECTARG2, ARG2 CURRENT
+        ==============  ==========================================  ==============================
+
+        While legacy blending is on in MODULATE, SetTexture(0, t) re-chooses the alpha op
+        from t's format (:meth:`SetTexture`). Wine's Windows-run ddraw4.c
+        test_texturemapblend checks the MODULATE cases (tests/test_texturemapblend.py)."""
         st = self.stage_states[0]
-        tex = self.textures[0]
-        has_alpha = tex is not None and tex.has_alpha
         T, C = E("D3DTA_TEXTURE"), E("D3DTA_CURRENT")
         name = enums.name_of("D3DTBLEND", mode)
-        sel1, sel2 = E("D3DTOP_SELECTARG1"), E("D3DTOP_SELECTARG2")
+        top = lambda n: E("D3DTOP_" + n)  # noqa: E731
         if name == "D3DTBLEND_MODULATE":
-            color, alpha = E("D3DTOP_MODULATE"), (sel1 if has_alpha else sel2)
+            tex = self.textures[0]
+            alpha = top("SELECTARG1") if tex is not None and tex.has_alpha else top("SELECTARG2")
+            new = {"D3DTSS_ALPHAOP": alpha, "D3DTSS_ALPHAARG1": T, "D3DTSS_ALPHAARG2": C,
+                   "D3DTSS_COLORARG1": T, "D3DTSS_COLORARG2": C, "D3DTSS_COLOROP": top("MODULATE")}
         elif name == "D3DTBLEND_ADD":
-            color, alpha = E("D3DTOP_ADD"), sel2
+            new = {"D3DTSS_COLOROP": top("ADD"), "D3DTSS_COLORARG1": T, "D3DTSS_COLORARG2": C,
+                   "D3DTSS_ALPHAOP": top("SELECTARG2"), "D3DTSS_ALPHAARG2": C}
         elif name == "D3DTBLEND_MODULATEALPHA":
-            color, alpha = E("D3DTOP_MODULATE"), E("D3DTOP_MODULATE")
+            new = {"D3DTSS_COLORARG1": T, "D3DTSS_ALPHAARG1": T, "D3DTSS_COLORARG2": C,
+                   "D3DTSS_ALPHAARG2": C, "D3DTSS_COLOROP": top("MODULATE"),
+                   "D3DTSS_ALPHAOP": top("MODULATE")}
         elif name in ("D3DTBLEND_DECAL", "D3DTBLEND_COPY"):
-            color, alpha = sel1, sel1
+            new = {"D3DTSS_COLORARG1": T, "D3DTSS_ALPHAARG1": T,
+                   "D3DTSS_COLOROP": top("SELECTARG1"), "D3DTSS_ALPHAOP": top("SELECTARG1")}
         elif name == "D3DTBLEND_DECALALPHA":
-            color, alpha = E("D3DTOP_BLENDTEXTUREALPHA"), sel2
+            new = {"D3DTSS_COLOROP": top("BLENDTEXTUREALPHA"), "D3DTSS_COLORARG1": T,
+                   "D3DTSS_COLORARG2": C, "D3DTSS_ALPHAOP": top("SELECTARG2"),
+                   "D3DTSS_ALPHAARG2": C}
         else:
             self._warn_once(f"tblend{mode}", f"TEXTUREMAPBLEND {name or mode} is not supported; stage 0 unchanged")
             return
-        st.update({"D3DTSS_COLOROP": color, "D3DTSS_COLORARG1": T, "D3DTSS_COLORARG2": C,
-                   "D3DTSS_ALPHAOP": alpha, "D3DTSS_ALPHAARG1": T, "D3DTSS_ALPHAARG2": C})
+        st.update(new)
 
     def GetRenderState(self, state, out):
         state = self.int_(state, "state")
@@ -206,6 +245,14 @@ class D3DDevice(Device):
             self.textures[stage] = None
         elif isinstance(tex, Texture):
             self.textures[stage] = tex
+            if (stage == 0 and self.legacy_blend and
+                    enums.name_of("D3DTBLEND", self._rs("D3DRENDERSTATE_TEXTUREMAPBLEND")) == "D3DTBLEND_MODULATE"):
+                # legacy MODULATE takes alpha from a texture that has it, else from CURRENT
+                # (Wine ddraw device.c SetTexture; ddraw4.c test_texturemapblend reads the
+                # alpha op back). SetTexture(0, NULL) leaves it: the same test reads
+                # SELECTARG1 after it.
+                self.stage_states[0]["D3DTSS_ALPHAOP"] = E(
+                    "D3DTOP_SELECTARG1" if tex.has_alpha else "D3DTOP_SELECTARG2")
         else:
             return self._invalid("SetTexture needs a texture from tvCreateTexture/tvLoadTexture or NULL")
         return self._ok()
