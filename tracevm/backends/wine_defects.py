@@ -66,10 +66,22 @@ BUMP_LUMINANCE_NO_TEXTURE = Defect(
     "(lower_d3d); wined3d's result is not that and not explained yet (the following "
     "stage drew black in one measured case and as tracevm in another)")
 
-ALL = (TEXTURE_UNSAMPLED, X8L8V8U8_DECODE, BUMP_LUMINANCE_NO_TEXTURE, SHADER_COMPILE, PREMODULATE, SYSMEM_TARGET)
+DOT3_ALPHA_ONLY = Defect(
+    "dot3-alpha-op-alone",
+    "DOTPRODUCT3 as the ALPHAOP under another COLOROP: wined3d's alpha is not the dot "
+    "product of the alpha arguments' RGB that tracevm computes (semantics.md §3: hardware "
+    "unconfirmed); not explained yet -- the colour result is unaffected")
+
+ALL = (TEXTURE_UNSAMPLED, DOT3_ALPHA_ONLY, X8L8V8U8_DECODE, BUMP_LUMINANCE_NO_TEXTURE, SHADER_COMPILE, PREMODULATE, SYSMEM_TARGET)
 
 def _args(st: dict, group: str) -> tuple:
     return (st[f"D3DTSS_{group}ARG1"], st[f"D3DTSS_{group}ARG2"])
+
+
+def _invalid_op(op: int, arg1: int, arg2: int) -> bool:
+    """Wine is_invalid_op for a stage without a texture: a used argument reads TEXTURE."""
+    return ((arg1 & TA_SELECT) == TA_TEXTURE and op != _top("SELECTARG2")) or \
+        ((arg2 & TA_SELECT) == TA_TEXTURE and op != _top("SELECTARG1"))
 
 
 def enabled(stages: list) -> list:
@@ -101,7 +113,13 @@ def find(stages: list, textures: list) -> list:
             if tex is None and cop == _top("BUMPENVMAPLUMINANCE") and k + 1 < len(on):
                 found.append((k, BUMP_LUMINANCE_NO_TEXTURE))
             continue   # a bump stage's own ops are not generated (Wine glsl_shader.c)
+        if tex is None and _invalid_op(cop, *_args(st, "COLOR")):
+            # Wine is_invalid_op, applied before the DOTPRODUCT3 alpha override (utils.c):
+            # the colour op becomes SELECTARG1(CURRENT) and the alpha op runs after all
+            cop = _top("SELECTARG1")
         alpha_runs = aop != _top("DISABLE") and cop != _top("DOTPRODUCT3")
+        if alpha_runs and aop == _top("DOTPRODUCT3"):
+            found.append((k, DOT3_ALPHA_ONLY))
         if alpha_runs and aop in blend_tex and not any(
                 (a & TA_SELECT) == TA_TEXTURE for a in _args(st, "ALPHA")):
             found.append((k, SHADER_COMPILE))

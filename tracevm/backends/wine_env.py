@@ -11,9 +11,11 @@ Everything lives under ``$XDG_CACHE_HOME/tracevm/wine`` (default ``~/.cache/trac
 * ``mesa-cache/`` -- Mesa's shader cache (wined3d generates one GLSL program per stage
   setup; a warm cache makes a second run of the same trace fast).
 
-One :class:`WineSession` per Python process starts ``Xvfb`` (on a display it picks itself,
-``-displayfd``) and a persistent ``wineserver -p`` for the prefix, lazily, and stops both
-at exit (or at :func:`shutdown`). Replayer processes started in between reuse them.
+One :class:`WineSession` per Python process starts its own ``Xvfb`` (on a display it picks
+itself, ``-displayfd``) and stops it at exit (or at :func:`shutdown`); the prefix's
+``wineserver`` is started lingering (``-p10``): replayer runs reuse it, and it stops by
+itself ten seconds after the last one -- never killed, since another tracevm process may be
+using the same prefix.
 """
 from __future__ import annotations
 
@@ -32,6 +34,8 @@ from typing import Optional
 #: where Debian puts Wine's 64-bit loader (it is not on PATH there)
 _WINE_DIRS = ("/usr/lib/wine", "/usr/lib/x86_64-linux-gnu/wine", "/opt/wine-stable/bin")
 _MINGW = "x86_64-w64-mingw32-gcc"
+#: seconds the prefix's wineserver outlives its last client
+WINESERVER_LINGER = 10
 _LIBS = ("-lddraw", "-ldxguid", "-luuid", "-luser32")
 
 
@@ -145,7 +149,6 @@ class WineSession:
         self.exe = build_replayer(self.tools["cc"])
         self.xvfb: Optional[subprocess.Popen] = None
         self.display: Optional[str] = None
-        self.wineserver_started = False
         self.boot_seconds: Optional[float] = None   # wall time of a first prefix boot
         self.boot_cpu_seconds: Optional[float] = None
         self._start()
@@ -198,11 +201,12 @@ class WineSession:
         with _Lock(self.root / "prefix.lock"):
             if not (self.prefix / "system.reg").exists():
                 self._boot_prefix()
-        # keep one wineserver alive for the session (-p: persistent until killed), so each
-        # replayer run skips the server start-up
-        subprocess.run([self.tools["wineserver"], "-p"], env=self.env(), check=False,
-                       stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        self.wineserver_started = True
+        # keep the prefix's wineserver alive between replayer runs (-pN: it stays N seconds
+        # after its last client exits, then stops by itself), so each run skips the server
+        # start-up. It is never killed: another tracevm process may be using the same
+        # prefix at that moment (``wineserver -k`` would end its replayers too).
+        subprocess.run([self.tools["wineserver"], f"-p{WINESERVER_LINGER}"], env=self.env(),
+                       check=False, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
 
     def _boot_prefix(self) -> None:
         before = resource.getrusage(resource.RUSAGE_CHILDREN)
@@ -228,10 +232,8 @@ class WineSession:
         return proc
 
     def stop(self) -> None:
-        if self.wineserver_started:
-            subprocess.run([self.tools["wineserver"], "-k"], env=self.env(), check=False,
-                           stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-            self.wineserver_started = False
+        """Stop this session's Xvfb (its replayers have closed by now); the wineserver
+        stops itself WINESERVER_LINGER seconds after the last Wine process of the prefix."""
         if self.xvfb is not None:
             if self.xvfb.poll() is None:
                 self.xvfb.terminate()
