@@ -1,5 +1,5 @@
 """The D3D texture-stage sweep (tests/d3d_sweep.py, 525 setups) on a real Direct3D 7:
-the numpy pipeline against Wine's wined3d (on Mesa llvmpipe), all setups drawn by one
+the numpy pipeline against Wine's wined3d (on Mesa softpipe), all setups drawn by one
 replayer process as one trace of 4x4 cells.
 
 Every cell must agree within 1/255 in R, G and B once the documented wined3d defects are
@@ -21,6 +21,7 @@ import pytest
 
 import tracevm.api as tv
 from tracevm.backends import wine_defects
+from tracevm.backends.wine_backend import WineBackend
 from tracevm.backends.wine_env import wine_available
 
 import d3d_sweep as ds
@@ -42,7 +43,9 @@ def run():
     sweep = ds.setups()
     pool = _pool()
     trace = tv.loads(ds.trace_text(sweep, pool), name="d3d_sweep.trace")
-    be = tv.make_backend("wine")
+    # softpipe: its shaders cost little to build, so a cold Mesa cache (a fresh CI machine)
+    # draws the 525 setups in ~16 s where llvmpipe takes ~70 s (~9 s warm); docs/WINE_BACKEND.md
+    be = WineBackend(driver="softpipe")
     try:
         wine = tv.run(trace, backend=be).image
     finally:
