@@ -297,8 +297,13 @@ def _parse_term(toks, i, name, line):
     return _node(ast.Str, {"span": _span(name, line, c0, c1), "value": val[1:-1]}), i + 1
 
 
-def fast_statement(line_text: str, name: str, lineno: int):
-    """The :class:`ast.ExprStmt` of a call line the fast path takes, or None."""
+# line text -> what fast_statement needs to rebuild its nodes at another line number (the
+# line's shape), or None when the fast path does not take the line. A flat trace repeats
+# its state calls word for word, so most lines are found here and skip the expressions.
+_LINES: dict = {}
+
+
+def _line_shape(line_text: str):
     if len(line_text) > _MAX_FAST_LINE:
         return None
     m = _CALL_LINE_PLAIN.match(line_text)
@@ -311,23 +316,49 @@ def fast_statement(line_text: str, name: str, lineno: int):
     recv, fname = m.group(2), m.group(3)
     if _bad_word(fname) or (recv is not None and _bad_word(recv)):
         return None
-    try:
-        args = _parse_args(m.group(4), m.start(4) + 1, name, lineno)
-    except _NotFast:
-        return None
+    args_text = m.group(4)
     start = m.end(1) + 1
-    close = m.end(4) + 2                         # column after ')'
-    semi = line_text.index(";", m.end(4) + 1) + 2  # column after ';'
+    close = m.end(4) + 2                               # column after ')'
+    semi = line_text.index(";", m.end(4) + 1) + 2      # column after ';'
+    c0 = m.start(3) + 1
+    return (recv, fname, args_text, m.start(4) + 1, start, close, semi, c0, c0 + len(fname))
+
+
+def fast_statement(line_text: str, name: str, lineno: int, _new=_new, _set=_setattr,
+                   _S=Span, _ES=ast.ExprStmt, _C=ast.Call, _M=ast.MethodCall):
+    """The :class:`ast.ExprStmt` of a call line the fast path takes, or None."""
+    shape = _LINES.get(line_text, False)
+    if shape is False:
+        shape = _line_shape(line_text)
+        if len(_LINES) > 50_000:
+            _LINES.clear()
+        _LINES[line_text] = shape
+    if shape is None:
+        return None
+    recv, fname, args_text, base, start, close, semi, c0, c1 = shape
+    try:
+        args = _parse_args(args_text, base, name, lineno)
+    except _NotFast:
+        _LINES[line_text] = None
+        return None
+    sp = _new(_S)
+    _set(sp, "__dict__", {"file": name, "line": lineno, "col": start, "end_line": lineno,
+                          "end_col": close})
+    nsp = _new(_S)
+    _set(nsp, "__dict__", {"file": name, "line": lineno, "col": c0, "end_line": lineno,
+                           "end_col": c1})
+    expr = _new(_C if recv is None else _M)
     if recv is None:
-        c0 = m.start(3) + 1
-        expr = _node(ast.Call, {"span": _span(name, lineno, start, close), "name": fname,
-                                "args": args, "name_span": _span(name, lineno, c0, c0 + len(fname))})
+        _set(expr, "__dict__", {"span": sp, "name": fname, "args": args, "name_span": nsp})
     else:
-        c0 = m.start(3) + 1
-        expr = _node(ast.MethodCall, {"span": _span(name, lineno, start, close), "receiver": recv,
-                                      "method": fname, "args": args,
-                                      "method_span": _span(name, lineno, c0, c0 + len(fname))})
-    return _node(ast.ExprStmt, {"span": _span(name, lineno, start, semi), "expr": expr})
+        _set(expr, "__dict__", {"span": sp, "receiver": recv, "method": fname, "args": args,
+                                "method_span": nsp})
+    ssp = _new(_S)
+    _set(ssp, "__dict__", {"file": name, "line": lineno, "col": start, "end_line": lineno,
+                           "end_col": semi})
+    st = _new(_ES)
+    _set(st, "__dict__", {"span": ssp, "expr": expr})
+    return st
 
 
 # ------------------------------------------------------------------ chunk completeness
