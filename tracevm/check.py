@@ -79,19 +79,23 @@ class Checker:
         top: list[set] = [set()]
         for it in self.program.items:
             if isinstance(it, ast.FunctionDef):
-                if it.name in registry.ALL_CALLABLE:
-                    self.err(f"'{it.name}' is an API function and cannot be redefined", it.name_span)
-                scope = [set(self.global_names), {p.name for p in it.params}]
-                seen = set()
-                for p in it.params:
-                    if p.name in seen:
-                        self.err(f"parameter '{p.name}' appears twice", p.span)
-                    seen.add(p.name)
-                for s in it.body.body:
-                    self.stmt(s, scope)
+                self.function_def(it)
             else:
                 self.stmt(it, top)
         return self.diags
+
+    def function_def(self, it: ast.FunctionDef) -> None:
+        """A top-level function: its name, its parameters, its body (globals in scope)."""
+        if it.name in registry.ALL_CALLABLE:
+            self.err(f"'{it.name}' is an API function and cannot be redefined", it.name_span)
+        scope = [set(self.global_names), {p.name for p in it.params}]
+        seen = set()
+        for p in it.params:
+            if p.name in seen:
+                self.err(f"parameter '{p.name}' appears twice", p.span)
+            seen.add(p.name)
+        for s in it.body.body:
+            self.stmt(s, scope)
 
     def stmt(self, s, scopes: list) -> None:
         t = type(s)

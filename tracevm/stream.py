@@ -86,18 +86,9 @@ class StreamChecker(Checker):
             if item.name in self._looked_up:
                 raise Restart(f"function {item.name} defined after its first use")
             self.functions[item.name] = item
-            if item.name in registry_callables():
-                self.err(f"'{item.name}' is an API function and cannot be redefined", item.name_span)
-            scope = [set(self.global_names), {p.name for p in item.params}]
-            seen = set()
-            for p in item.params:
-                if p.name in seen:
-                    self.err(f"parameter '{p.name}' appears twice", p.span)
-                seen.add(p.name)
             self._in_body = True
             try:
-                for s in item.body.body:
-                    self.stmt(s, scope)
+                self.function_def(item)
             finally:
                 self._in_body = False
             return
@@ -208,11 +199,6 @@ def _shape(a, names: list, exact: bool):
     if t is ast.Str:
         return ("s",)
     raise _NoShape
-
-
-def registry_callables():
-    from .spec import registry
-    return registry.ALL_CALLABLE
 
 
 def open_items(path: Path, max_size: Optional[int] = None):

@@ -112,7 +112,8 @@ _PIECES: dict = {}
 
 def _leaf_maker(kind: str, text: str, off: int):
     """make(file, line, col) for a Name or Num whose text starts ``off`` columns into its
-    piece. A number's value is computed here, once per distinct text."""
+    piece. A number's value is computed here, once per distinct text. (The two builders
+    are written out separately on purpose: they run once per argument of every line.)"""
     n = len(text)
     if kind == "name":
         def make(file, line, col, _new=_new, _set=_setattr, _S=Span, _N=ast.Name):

@@ -990,18 +990,20 @@ def syntax_only(src: Source, line_offset: int) -> None:
     _lark_parse(src, line_offset)
 
 
-def _program(src: Source, ctx: IncludeContext) -> ast.Program:
+def _program(src: Source, ctx: IncludeContext, full: bool = False) -> ast.Program:
     ctx.note_file(src.name)
-    items = _parse_source(src, ctx)
+    items = (_parse_source_full if full else _parse_source)(src, ctx)
     lines = src.text.split("\n")
     span = Span(src.name, 1, 1, len(lines), len(lines[-1]) + 1)
     return ast.Program(span, tuple(items), tuple(ctx.files))
 
 
 def parse_text(text: str, filename: str = "<string>", *, base_dir: Path | None = None,
-               max_include_depth: int = 32) -> ast.Program:
+               max_include_depth: int = 32, full: bool = False) -> ast.Program:
     """Parse trace ``text`` named ``filename``; ``#include`` resolves against ``base_dir``
-    (default: the directory of ``filename``, or the current directory for ``<...>``)."""
+    (default: the directory of ``filename``, or the current directory for ``<...>``).
+    ``full``: through the whole-file LALR parser only (the reference the fast front end is
+    tested against) instead of :mod:`fastparse`."""
     filename = str(filename)
     if base_dir is None:
         base_dir = Path.cwd() if filename.startswith("<") else Path(filename).parent
@@ -1010,27 +1012,12 @@ def parse_text(text: str, filename: str = "<string>", *, base_dir: Path | None =
     else:
         text = prepare_text(str(text), filename)
     src = Source(filename, text, Path(base_dir), None)
-    return _program(src, IncludeContext(max_depth=max_include_depth))
+    return _program(src, IncludeContext(max_depth=max_include_depth), full)
 
 
-def parse_text_full(text: str, filename: str = "<string>", *, base_dir: Path | None = None,
-                    max_include_depth: int = 32) -> ast.Program:
-    """:func:`parse_text` through the whole-file LALR parser only (the reference the fast
-    front end is tested against)."""
-    filename = str(filename)
-    if base_dir is None:
-        base_dir = Path.cwd() if filename.startswith("<") else Path(filename).parent
-    if isinstance(text, (bytes, bytearray)):
-        text = load_bytes(bytes(text), filename)
-    else:
-        text = prepare_text(str(text), filename)
-    src = Source(filename, text, Path(base_dir), None)
-    ctx = IncludeContext(max_depth=max_include_depth)
-    ctx.note_file(src.name)
-    items = _parse_source_full(src, ctx)
-    lines = src.text.split("\n")
-    span = Span(src.name, 1, 1, len(lines), len(lines[-1]) + 1)
-    return ast.Program(span, tuple(items), tuple(ctx.files))
+def parse_text_full(text, filename: str = "<string>", **kw) -> ast.Program:
+    """:func:`parse_text` with ``full=True``."""
+    return parse_text(text, filename, full=True, **kw)
 
 
 def parse_file(path: str | Path) -> ast.Program:
