@@ -41,6 +41,11 @@ class Trace:
 
     program: ast.Program
     name: str
+    #: in-memory .npz contents by the name a trace's tvLoadArray uses (an apitrace capture
+    #: imported without writing its side file)
+    arrays: dict = field(default_factory=dict)
+    #: the import's result (report and warnings) when the trace came from a capture
+    capture: object = None
 
     @property
     def api(self) -> Optional[str]:
@@ -70,9 +75,27 @@ def loads(text: str, name: str = "<string>", base_dir: Optional[Union[str, Path]
 
 
 def load(path: Union[str, Path]) -> Trace:
-    """Parse a trace file."""
+    """Parse a trace file -- or import an apitrace capture, recognised by its magic bytes
+    (in memory: its arrays ride on the Trace)."""
     p = Path(path)
+    from .capture.container import is_capture
+    if is_capture(p):
+        return load_capture(p)
     return Trace(parse_file(p), str(p))
+
+
+def load_capture(path: Union[str, Path], *, calls=None, frames=None, strict: bool = False) -> Trace:
+    """Import an apitrace capture into a Trace without writing files. A malformed capture
+    (or, with ``strict``, an unsupported call) raises TraceError naming the byte offset and
+    the call number."""
+    from .capture.importer import import_file
+    p = Path(path)
+    res = import_file(p, calls=calls, frames=frames, strict=strict)
+    side = p.stem + ".npz"
+    trace = loads(res.text, name=str(p) + ".tvtrace", base_dir=p.parent)
+    trace.arrays = {side: res.arrays}
+    trace.capture = res
+    return trace
 
 
 def check(trace: Trace) -> list:
@@ -153,6 +176,7 @@ def run(trace: Union[Trace, str, Path], *, size: Optional[tuple] = None, backend
     device = dev_cls(be, width=width, height=height, limits=limits, strict=strict, observer=observer)
     device.size_locked = size is not None
     host = Host(device, limits)
+    host.array_files.update(trace.arrays)
     host_names = set(HOST_FUNCTIONS)
     api_names = set(registry.FUNCTIONS) - host_names
     d3dx_names = set(d3d_spec.D3DX_FUNCTIONS)

@@ -133,6 +133,9 @@ class Host:
         self.device = device
         self.limits = limits
         self.texture_count = 0
+        #: .npz contents held in memory (an imported capture run without writing files),
+        #: by the path a trace names; files opened from disk are cached here too
+        self.array_files: dict = {}
 
     def call(self, name: str, args: list, node):
         self.node = node
@@ -290,6 +293,29 @@ class Host:
 
     def tvImage(self, path):
         return Image(self._load_png(path))
+
+    def tvLoadArray(self, path, name):
+        name = deref(name)
+        if not isinstance(name, str):
+            raise self.fail("the array name must be a string")
+        key = deref(path)
+        arrays = self.array_files.get(key) if isinstance(key, str) else None
+        if arrays is None:
+            p = self._path(path)
+            try:
+                with np.load(p, allow_pickle=False) as z:
+                    arrays = {k: z[k] for k in z.files}
+            except FileNotFoundError:
+                raise self.fail(f"array file not found: {p}")
+            except (OSError, ValueError) as e:
+                raise self.fail(f"cannot read array file {p}: {e}")
+            self.array_files[key] = arrays
+        if name not in arrays:
+            raise self.fail(f"{key} has no array '{name}'")
+        a = arrays[name]
+        if a.dtype.kind not in "iuf":
+            raise self.fail(f"array '{name}' of {key} is not numeric ({a.dtype})")
+        return ArrayValue(a.reshape(-1))
 
     def tvImageSize(self, image, wref, href):
         img = self._obj(image, Image, "the image")

@@ -44,6 +44,9 @@ _LIST = [
     _h("tvGenerateMipmaps", _p("texture", _T),
        doc="Give a D3D texture a box-filtered mip chain down to 1x1."),
     _h("tvImage", _p("path", Str()), ret=_I, doc="An image from a PNG file."),
+    _h("tvLoadArray", _p("path", Str()), _p("name", Str()), ret=Array(Any_()),
+       doc="The numeric array `name` of a NumPy .npz file, flat, in its stored type (an "
+           "imported capture's client arrays, indices and texels)."),
     _h("tvImageSize", _p("image", _I), _p("width", Ref(Int())), _p("height", Ref(Int())),
        doc="Width and height of an image."),
     _h("tvBrickHeightImage", _p("width", Int()), _p("height", Int()),
