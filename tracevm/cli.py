@@ -81,12 +81,19 @@ def report(e: TraceError) -> int:
     return 1
 
 
-def load_or_report(path: str):
-    """Parse a trace; on error print the diagnostics and return None."""
+def load_or_report(path: str, strict: bool = False):
+    """Parse a trace (or import an apitrace capture, printing the import's warnings); on
+    error print the diagnostics and return None."""
     if not Path(path).is_file():
         print(f"tracevm: error: {path}: no such file", file=sys.stderr)
         return None
     try:
+        from .capture.container import is_capture
+        if is_capture(path):
+            trace = api.load_capture(path, strict=strict)
+            for w in trace.capture.warnings:
+                print(w.format(path), file=sys.stderr)
+            return trace
         return api.load(path)
     except TraceError as e:
         report(e)
@@ -124,7 +131,7 @@ def write_output(out: Path, result) -> None:
 
 
 def cmd_run(args) -> int:
-    trace = load_or_report(args.trace)
+    trace = load_or_report(args.trace, strict=args.strict)
     if trace is None:
         return 1
     out = Path(args.output) if args.output else None
@@ -225,6 +232,11 @@ def build_parser() -> argparse.ArgumentParser:
     except ImportError:  # pragma: no cover - the tools package ships with tracevm
         pass
     d.set_defaults(func=cmd_dump)
+
+    from .capture.command import add_import_arguments, cmd_import
+    im = sub.add_parser("import", help="an apitrace capture as a tracevm trace (+ .npz arrays)")
+    add_import_arguments(im)
+    im.set_defaults(func=cmd_import)
 
     _add_tool(sub, "diff-state", "diff_state", "statedump", "compare two traces' states at matching draws")
     _add_tool(sub, "probe", "probe", "probe", "pixel history: every fragment that touched a pixel")

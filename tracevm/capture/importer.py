@@ -109,6 +109,7 @@ class ImportResult:
     size: Optional[tuple]
     calls: int = 0
     frames: int = 0
+    frame_calls: list = field(default_factory=list)
     version: int = 0
     properties: dict = field(default_factory=dict)
 
@@ -185,6 +186,9 @@ class Importer:
         self.var_names: set = set()
         self.unpack_alignment = 4
         self.warned: set = set()
+        self.frame_calls: list = []     # call numbers that end frames
+        self.readbacks: list = []       # (line index, call no) of glReadPixels after a draw
+        self.drawn = False              # a draw since the last frame end or readback
 
     # ------------------------------------------------------------ values
 
@@ -306,8 +310,15 @@ class Importer:
         self.counts[(group, name)] += 1
         if group == "frame":
             self.out.append(f"SwapBuffers(); // #{call.no}")
+            self.frame_calls.append(call.no)
             self.frame += 1
+            self.drawn = False
             return
+        if name in _DRAW_NAMES and name != "glBegin":
+            self.drawn = True
+        if name == "glReadPixels" and self.drawn:
+            self.readbacks.append((len(self.out), call.no))
+            self.drawn = False
         if group in ("window", "query"):
             self.out.append(f"// #{call.no} {name} ({'window system' if group == 'window' else 'query'})")
             return
@@ -517,6 +528,13 @@ class Importer:
     # ------------------------------------------------------------ the whole capture
 
     def result(self, parser, ncalls: int) -> ImportResult:
+        if not self.frame_calls and self.readbacks:
+            # A program that never swaps (a test reading its pictures back, single-buffered)
+            # shows its pictures at the readbacks: each glReadPixels after a draw ends a frame.
+            for line, no in self.readbacks:
+                self.out[line] = f"SwapBuffers(); // #{no} glReadPixels (a readback ends a frame)"
+                self.frame_calls.append(no)
+            self.frame = len(self.frame_calls)
         head = ["// imported from an apitrace capture by tracevm import: one call a line, "
                 "'// #N' is the call number apitrace shows",
                 f"// format version {parser.version}"
@@ -526,7 +544,7 @@ class Importer:
             head.append("// the capture records no drawable size; tracevm's default target is used")
         return ImportResult(text="\n".join(head + self.out) + "\n", arrays=self.arrays,
                             counts=self.counts, warnings=self.warnings, size=self.size,
-                            calls=ncalls, frames=self.frame, version=parser.version,
+                            calls=ncalls, frames=self.frame, frame_calls=self.frame_calls, version=parser.version,
                             properties=dict(parser.properties))
 
 

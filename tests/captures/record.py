@@ -1,0 +1,155 @@
+#!/usr/bin/env python3
+"""Regenerate the apitrace capture corpus: real programs recorded on Mesa under Xvfb.
+
+Needs Debian's ``apitrace``, ``mesa-utils``, ``piglit`` and ``xvfb`` (the tests need none
+of them). For each program: record it with ``apitrace trace`` under ``xvfb-run``, keep its
+first frames with ``apitrace trim`` (a frame ends at a SwapBuffers or, for a program that
+never swaps -- piglit's tests read their pictures back from a single-buffered window -- at
+a glReadPixels after drawing, as ``tracevm import`` counts them), then take ``glretrace``
+snapshots of those frames on llvmpipe and on softpipe as the reference pictures.
+
+glretrace under Xvfb creates its window at 32x32 and grows it only later, so its first
+frame would come out wrong; ``window_size_shim.c`` (compiled here with ``cc``, loaded with
+LD_PRELOAD) creates the window at the captured drawable's size instead.
+
+    python tests/captures/record.py            # every program in PROGRAMS
+    python tests/captures/record.py glxgears   # just one
+
+Writes NAME.trace and NAME.{llvmpipe,softpipe}/CALLNO.png here, and manifest.json (the
+frame-ending call numbers, the apitrace version, the Mesa renderer).
+"""
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE.parent.parent))
+
+from tracevm.capture.importer import import_file  # noqa: E402
+
+PIGLIT = Path("/usr/lib/x86_64-linux-gnu/piglit/bin")
+XVFB = ["xvfb-run", "-a", "-s", "-screen 0 640x480x24"]
+FRAMES = 3   # frames kept per capture (small files, quick tests)
+
+#: name -> (command line, what it exercises)
+PROGRAMS = {
+    "glxgears": (["timeout", "-s", "INT", "1", "glxgears", "-geometry", "128x128"],
+                 "display lists, lighting, flat shading, depth test, culling"),
+    "texture-env": ([str(PIGLIT / "gl-1.3-texture-env"), "-auto"],
+                    "texture environment modes by base format, blending"),
+    "texenv-combine": ([str(PIGLIT / "ext_texture_env_combine-combine"), "-auto"],
+                       "EXT_texture_env_combine, multitexture"),
+    "texenv-combine4": ([str(PIGLIT / "nv_texture_env_combine4-combine"), "-auto"],
+                        "NV_texture_env_combine4"),
+    "crossbar": ([str(PIGLIT / "crossbar"), "-auto"], "ARB_texture_env_crossbar"),
+    "blend-func": ([str(PIGLIT / "gl-1.0-blend-func"), "-auto"], "every blend factor"),
+    "dlist-materials": ([str(PIGLIT / "gl-1.0-dlist-materials"), "-auto"],
+                        "materials in display lists, lighting"),
+    "dlist-shademodel": ([str(PIGLIT / "gl-1.0-dlist-shademodel"), "-auto"],
+                         "glShadeModel in display lists"),
+    "spot-light": ([str(PIGLIT / "gl-1.0-spot-light"), "-auto"], "spot lights"),
+    "two-sided-lighting": ([str(PIGLIT / "two-sided-lighting"), "-auto"], "two-sided lighting"),
+    "draw-arrays-start": ([str(PIGLIT / "gl-1.1-draw-arrays-start"), "-auto"],
+                          "client vertex arrays, glDrawArrays first"),
+    "color-material-array": ([str(PIGLIT / "gl-1.1-color-material-array"), "-auto"],
+                             "colour material from a colour array"),
+    "dlist-color-material": ([str(PIGLIT / "dlist-color-material"), "-auto"],
+                             "glColorMaterial in display lists"),
+    "textured-triangle": ([str(PIGLIT / "gl-1.0-textured-triangle"), "-auto"],
+                          "a textured triangle"),
+    "tex-skipped-unit": ([str(PIGLIT / "tex-skipped-unit"), "-auto"],
+                         "multitexture with a unit left out"),
+    "fog-modes": ([str(PIGLIT / "fog-modes"), "-auto"], "fog (not modelled: a warning)"),
+    "scissor-polygon": ([str(PIGLIT / "gl-1.0-scissor-polygon"), "-auto"], "the scissor test"),
+    "depthfunc": ([str(PIGLIT / "depthfunc"), "-auto"], "depth functions"),
+    "polygon-mode": ([str(PIGLIT / "polygon-mode"), "-auto"], "polygon modes"),
+    "dlist-beginend": ([str(PIGLIT / "gl-1.0-dlist-beginend"), "-auto"],
+                       "glBegin/glEnd across display lists"),
+    "linear-texture": ([str(PIGLIT / "1-1-linear-texture"), "-auto"], "a linear-filtered texture"),
+    "infinite-spot-light": ([str(PIGLIT / "infinite-spot-light"), "-auto"],
+                            "a spot light at infinity"),
+}
+
+
+def run(cmd, **kw):
+    env = dict(os.environ, PIGLIT_PLATFORM="glx", LIBGL_ALWAYS_SOFTWARE="1", **kw.pop("env", {}))
+    return subprocess.run(cmd, env=env, capture_output=True, text=True, **kw)
+
+
+def version() -> str:
+    out = subprocess.run(["dpkg-query", "-W", "-f", "${Version}", "apitrace"],
+                         capture_output=True, text=True)
+    return out.stdout.strip()
+
+
+#: programs whose first frames look alike: keep more of them
+MORE_FRAMES = {"texture-env": 6}
+
+
+def build_shim(tmp: Path) -> Path:
+    so = tmp / "window_size_shim.so"
+    subprocess.run(["cc", "-shared", "-fPIC", "-O2", "-o", str(so),
+                    str(HERE / "window_size_shim.c"), "-ldl"], check=True)
+    return so
+
+
+def record(name: str, manifest: dict, shim: Path) -> None:
+    cmd, what = PROGRAMS[name]
+    with tempfile.TemporaryDirectory() as tmp:
+        raw = Path(tmp) / "raw.trace"
+        r = run(XVFB + ["apitrace", "trace", "-o", str(raw)] + cmd)
+        if not raw.exists():
+            print(f"{name}: no capture\n{r.stderr[-2000:]}", file=sys.stderr)
+            return
+        frames = import_file(raw).frame_calls
+        if not frames:
+            print(f"{name}: no frame in the capture", file=sys.stderr)
+            return
+        last = frames[min(MORE_FRAMES.get(name, FRAMES), len(frames)) - 1]
+        out = HERE / f"{name}.trace"
+        r = run(["apitrace", "trim", f"--calls=0-{last}", "-o", str(out), str(raw)])
+        if r.returncode:
+            print(f"{name}: trim failed\n{r.stderr}", file=sys.stderr)
+            return
+    res = import_file(out)
+    calls = res.frame_calls
+    entry = {"command": " ".join(Path(cmd[0]).name if i == 0 else c for i, c in enumerate(cmd)),
+             "exercises": what, "frame_calls": calls, "size": res.size, "renderers": {}}
+    for driver in ("llvmpipe", "softpipe"):
+        d = HERE / f"{name}.{driver}"
+        shutil.rmtree(d, ignore_errors=True)
+        d.mkdir()
+        w, h = res.size or (256, 256)
+        r = run(XVFB + ["env", f"LD_PRELOAD={shim}", "glretrace", "-S", ",".join(map(str, calls)),
+                        "-s", f"{d}/", str(out)],
+                env={"GALLIUM_DRIVER": driver, "TV_WINDOW_WIDTH": str(w),
+                     "TV_WINDOW_HEIGHT": str(h)}, timeout=300)
+        if r.returncode:
+            print(f"{name}: glretrace on {driver} failed\n{r.stderr[-2000:]}", file=sys.stderr)
+        got = sorted(p.name for p in d.glob("*.png"))
+        entry["renderers"][driver] = got
+    manifest["apitrace"] = version()
+    manifest.setdefault("captures", {})[name] = entry
+    print(f"{name}: {res.calls} calls, frames at {calls}, {out.stat().st_size} bytes")
+
+
+def main(argv) -> int:
+    names = argv or list(PROGRAMS)
+    mpath = HERE / "manifest.json"
+    manifest = json.loads(mpath.read_text()) if mpath.exists() else {}
+    with tempfile.TemporaryDirectory() as tmp:
+        shim = build_shim(Path(tmp))
+        for n in names:
+            record(n, manifest, shim)
+    mpath.write_text(json.dumps(manifest, indent=1, sort_keys=True) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
