@@ -77,6 +77,11 @@ PROGRAMS = {
 }
 
 
+#: a program runs at most this long under apitrace (the first frames are all that is kept;
+#: apitrace writes a capture cut short by SIGINT cleanly)
+TIME_LIMIT = ["timeout", "-s", "INT", "20"]
+
+
 def run(cmd, **kw):
     env = dict(os.environ, PIGLIT_PLATFORM="glx", LIBGL_ALWAYS_SOFTWARE="1", **kw.pop("env", {}))
     return subprocess.run(cmd, env=env, capture_output=True, text=True, **kw)
@@ -99,11 +104,24 @@ def build_shim(tmp: Path) -> Path:
     return so
 
 
+def dump_calls(name: str) -> None:
+    """NAME.calls: "NO ENTRYPOINT[ fake]" per call, from ``apitrace dump -v`` -- the oracle
+    the reader's test compares against."""
+    import re
+    out = subprocess.run(["apitrace", "dump", "-v", "--color=never", str(HERE / f"{name}.trace")],
+                         capture_output=True, text=True, check=True).stdout
+    lines = []
+    for m in re.finditer(r"^(\d+) ([A-Za-z_0-9]+)\(.*?(// fake)?$", out, re.M):
+        lines.append(f"{m.group(1)} {m.group(2)}{' fake' if m.group(3) else ''}")
+    (HERE / f"{name}.calls").write_text("\n".join(lines) + "\n")
+
+
 def record(name: str, manifest: dict, shim: Path) -> None:
     cmd, what = PROGRAMS[name]
     with tempfile.TemporaryDirectory() as tmp:
         raw = Path(tmp) / "raw.trace"
-        r = run(XVFB + ["apitrace", "trace", "-o", str(raw)] + cmd)
+        prog = cmd if cmd[0] == "timeout" else TIME_LIMIT + cmd
+        r = run(XVFB + ["apitrace", "trace", "-o", str(raw)] + prog)
         if not raw.exists():
             print(f"{name}: no capture\n{r.stderr[-2000:]}", file=sys.stderr)
             return
@@ -134,12 +152,18 @@ def record(name: str, manifest: dict, shim: Path) -> None:
             print(f"{name}: glretrace on {driver} failed\n{r.stderr[-2000:]}", file=sys.stderr)
         got = sorted(p.name for p in d.glob("*.png"))
         entry["renderers"][driver] = got
+    dump_calls(name)
     manifest["apitrace"] = version()
     manifest.setdefault("captures", {})[name] = entry
+    (HERE / "manifest.json").write_text(json.dumps(manifest, indent=1, sort_keys=True) + "\n")
     print(f"{name}: {res.calls} calls, frames at {calls}, {out.stat().st_size} bytes")
 
 
 def main(argv) -> int:
+    if argv[:1] == ["--calls-only"]:
+        for n in argv[1:] or [p.stem for p in HERE.glob("*.trace")]:
+            dump_calls(n)
+        return 0
     names = argv or list(PROGRAMS)
     mpath = HERE / "manifest.json"
     manifest = json.loads(mpath.read_text()) if mpath.exists() else {}

@@ -205,12 +205,13 @@ class Parser:
         self.frames = {}
         self.next_call_no = 0
         self.current = None       # the call being read, for error messages
+        self.pending_no = None    # its number while its header is read
         self.depth = 0
 
     # ------------------------------------------------------------ primitives
 
     def fail(self, msg: str, pos: Optional[int] = None):
-        no = self.current.no if self.current is not None else None
+        no = self.current.no if self.current is not None else self.pending_no
         return CaptureError(msg, self.pos if pos is None else pos, no)
 
     def uint(self) -> int:
@@ -480,6 +481,7 @@ class Parser:
             self.pos = at + 1
             if ev == 0:
                 self.current = None
+                self.pending_no = self.next_call_no
                 thread = self.uint() if self.version >= 4 else 0
                 sig = self.function_sig()
                 call = Call(self.next_call_no, sig, thread, at)
@@ -492,6 +494,7 @@ class Parser:
                 pending[call.no] = call
             elif ev == 1:
                 self.current = None
+                self.pending_no = self.next_call_no - 1   # leaves follow their enters
                 no = self.uint()
                 call = pending.pop(no, None)
                 if call is None:

@@ -1,0 +1,106 @@
+"""The apitrace capture corpus: real programs (glxgears, piglit's fixed-function tests)
+recorded on Mesa with apitrace (``tests/captures/record.py``). Each capture must import,
+check and render, frame by frame, within the tolerance by which Mesa's two software
+drivers differ, against ``glretrace`` snapshots on llvmpipe and softpipe. Where a capture
+uses what tracevm does not model, the test names the calls and expects the warnings.
+
+Neither apitrace nor piglit is needed here: the captures and snapshots are committed.
+"""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from PIL import Image
+
+pytest.importorskip("cramjam", reason="the capture extra (pip install 'tracevm[capture]') reads Snappy captures")
+
+import tracevm.api as tv  # noqa: E402
+from tracevm.capture.importer import import_file  # noqa: E402
+
+HERE = Path(__file__).resolve().parent / "captures"
+MANIFEST = json.loads((HERE / "manifest.json").read_text())
+CAPTURES = sorted(MANIFEST["captures"])
+
+#: entry points each capture uses that tracevm does not model (import warnings), and the
+#: run-time warnings (unmodelled state) its replay gives -- pinned, so that a change in
+#: what is modelled shows here.
+UNSUPPORTED = {
+}
+RUN_WARNINGS = {
+}
+
+
+def _png(path: Path) -> np.ndarray:
+    return np.asarray(Image.open(path).convert("RGB"), dtype=np.int16)
+
+
+def frame_agreement(ours: np.ndarray, llvm: np.ndarray, soft: np.ndarray) -> dict:
+    """How a tracevm frame agrees with the two drivers. A pixel agrees when it is within
+    1 per channel of either driver's. ``allowed`` is the share of pixels on which the two
+    drivers themselves differ by more than 1 (primitive edges, mostly), plus 0.1 %."""
+    d_l = np.abs(ours - llvm).max(-1)
+    d_s = np.abs(ours - soft).max(-1)
+    bad = (d_l > 1) & (d_s > 1)
+    drivers = np.abs(llvm - soft).max(-1) > 1
+    return {"bad": float(bad.mean()), "allowed": float(drivers.mean()) + 0.001,
+            "worst": int(np.minimum(d_l, d_s).max())}
+
+
+@pytest.fixture(scope="module")
+def runs():
+    return {}
+
+
+def _run(name, runs):
+    if name not in runs:
+        trace = tv.load(HERE / f"{name}.trace")
+        runs[name] = (trace, tv.run(trace))
+    return runs[name]
+
+
+@pytest.mark.parametrize("name", CAPTURES)
+def test_capture_imports_checks_and_renders_like_mesa(name, runs):
+    entry = MANIFEST["captures"][name]
+    trace, result = _run(name, runs)
+    # import: the warnings name exactly the unmodelled entry points
+    unsupported = {w.name for w in trace.capture.warnings}
+    assert unsupported == set(UNSUPPORTED.get(name, ())), trace.capture.warnings[:5]
+    assert not [d for d in tv.check(trace) if d.severity == "error"]
+    # run-time warnings: exactly the expected unmodelled state
+    msgs = sorted({w.format().split("warning: ", 1)[-1] for w in result.warnings})
+    assert msgs == sorted(RUN_WARNINGS.get(name, ())), msgs
+    assert len(result.frames) == len(entry["frame_calls"])
+    w, h = entry["size"]
+    for i, call in enumerate(entry["frame_calls"]):
+        ours = result.frames[i][:, :, :3].astype(np.int16)
+        assert ours.shape == (h, w, 3)
+        llvm = _png(HERE / f"{name}.llvmpipe" / f"{call:010d}.png")
+        soft = _png(HERE / f"{name}.softpipe" / f"{call:010d}.png")
+        agree = frame_agreement(ours, llvm, soft)
+        assert agree["bad"] <= agree["allowed"], f"frame {i} (call {call}): {agree}"
+
+
+def test_corpus_is_real_and_large_enough():
+    """glxgears and at least 12 piglit tests, each with snapshots of every frame."""
+    assert "glxgears" in CAPTURES
+    assert len([n for n in CAPTURES if n != "glxgears"]) >= 12
+    for name in CAPTURES:
+        entry = MANIFEST["captures"][name]
+        assert entry["frame_calls"], name
+        for driver in ("llvmpipe", "softpipe"):
+            assert entry["renderers"][driver] == [f"{c:010d}.png" for c in entry["frame_calls"]]
+
+
+@pytest.mark.parametrize("name", CAPTURES)
+def test_reader_agrees_with_apitrace_dump(name):
+    """Call numbers, entry points and fake flags as ``apitrace dump -v`` printed them when
+    the corpus was recorded (NAME.calls)."""
+    from tracevm.capture.container import read_payload
+    from tracevm.capture.reader import FLAG_FAKE, parse
+    expected = (HERE / f"{name}.calls").read_text().split("\n")
+    got = [f"{c.no} {c.name}{' fake' if c.flags & FLAG_FAKE else ''}"
+           for c in parse(read_payload(HERE / f"{name}.trace"))]
+    assert got == [ln for ln in expected if ln]
