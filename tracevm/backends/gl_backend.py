@@ -403,6 +403,12 @@ class GLBackend(Backend):
             GL.glDepthRange(float(zmin), float(zmax))
             proj = np.asarray(vs.projection, np.float64)
             mv = np.asarray(vs.modelview, np.float64)
+        box = getattr(vs, "scissor_box", None)
+        if box is not None:
+            GL.glEnable(GL.GL_SCISSOR_TEST)
+            GL.glScissor(*(int(v) for v in box))
+        else:
+            GL.glDisable(GL.GL_SCISSOR_TEST)
         GL.glMatrixMode(GL.GL_PROJECTION)
         # Column-vector matrices; glLoadMatrixd reads column-major, i.e. m.T row by row.
         GL.glLoadMatrixd(np.ascontiguousarray(proj.T).ravel())

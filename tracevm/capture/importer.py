@@ -241,6 +241,10 @@ class Importer:
     def enum(self, value: int, name: Optional[str], ptype=None) -> str:
         if isinstance(ptype, T.Bool):
             return "GL_TRUE" if value else "GL_FALSE"
+        if isinstance(ptype, (T.Int, T.Float)):
+            # a number slot apitrace types as an enum (glColorPointer's size may be GL_BGRA)
+            c = registry.CONSTANTS.get(name) if name else None
+            return name if c is not None and c.value == value else str(value)
         fams = ptype.families if isinstance(ptype, (T.Enum, T.Flags)) else ("GLenum",)
         if name:
             c = registry.CONSTANTS.get(name)
@@ -250,7 +254,7 @@ class Importer:
             n = _BY_VALUE.get((fam, value))
             if n is not None:
                 return n
-        if isinstance(ptype, (T.Int, T.Float)) or ptype is None and not name:
+        if ptype is None and not name:
             return str(value)
         # A value tracevm has no name for: the number, with apitrace's name beside it (the
         # device then rejects or ignores it as GL would, with a warning).

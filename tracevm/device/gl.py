@@ -1301,6 +1301,8 @@ class GLDevice(Device):
         self._light(light, pname, self.floats(params), True)
 
     def _material(self, face, pname, values, integer):
+        if self.begin is not None and self.immediate:
+            self._material_in_begin()
         f = self._enum(face, "face", {"GL_FRONT", "GL_BACK", "GL_FRONT_AND_BACK"})
         name = self._enum(pname, "material parameter", _names(spec.MATERIAL_PNAMES))
         faces = ["front", "back"] if f == "GL_FRONT_AND_BACK" else [f[3:].lower()]
@@ -1327,6 +1329,14 @@ class GLDevice(Device):
 
     def glMaterialfv(self, face, pname, params):
         self._material(face, pname, self.floats(params), False)
+
+    def _material_in_begin(self) -> None:
+        # GL 1.5 §2.7 allows glMaterial between glBegin and glEnd (it then changes the
+        # material of the following vertices); tracevm lights a primitive with the material
+        # in force at glEnd, so say so rather than draw it silently differently.
+        self._warn_once("material-in-begin", "glMaterial between glBegin and glEnd: tracevm lights the whole "
+                       "primitive with the material in force at glEnd (per-vertex material "
+                       "changes are not modelled)")
 
     def glMaterialiv(self, face, pname, params):
         self._material(face, pname, self.floats(params), True)
@@ -1502,7 +1512,8 @@ class GLDevice(Device):
         vs = VertexState(modelview=self.stacks["GL_MODELVIEW"][-1].copy(),
                          projection=self.stacks["GL_PROJECTION"][-1].copy(),
                          viewport=(x, y, w, h, self.depth_range[0], self.depth_range[1]), api="gl",
-                         texture_matrices=tex_m, texture_projected=[True] * 8, lighting=lighting)
+                         texture_matrices=tex_m, texture_projected=[True] * 8, lighting=lighting,
+                         scissor_box=self.scissor if self.enables.get("GL_SCISSOR_TEST") else None)
         cull = "none"
         if self.enables.get("GL_CULL_FACE"):
             # GL decides facing by the winding in window coordinates (y up) -- the winding as

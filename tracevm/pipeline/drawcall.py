@@ -150,6 +150,8 @@ class VertexState:
         column-vector matrix applied to that unit's (s, t, r, q).
     texture_projected: list of 8 bools: divide (s, t, r) by q (D3DTTFF_PROJECTED or GL's
         always-projective lookup; GL passes True).
+    scissor_box: None (no scissor test) or GL's (x, y, width, height) in window
+        coordinates (bottom-left origin): fragments outside it are discarded (GL 1.5 §4.1.2).
     """
 
     modelview: np.ndarray
@@ -159,6 +161,7 @@ class VertexState:
     texture_matrices: list = field(default_factory=lambda: [None] * 8)
     texture_projected: list = field(default_factory=lambda: [False] * 8)
     lighting: Lighting = None
+    scissor_box: Optional[tuple] = None
 
 
 @dataclass

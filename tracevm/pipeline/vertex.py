@@ -57,6 +57,13 @@ def screen_map(vs, rt_width: int, rt_height: int, pretransformed: bool) -> Scree
     i1 = min(rt_width - 1, math.ceil(vx + vw - c) - 1)
     j0 = max(0, math.ceil(top - c))
     j1 = min(rt_height - 1, math.ceil(top + vh - c) - 1)
+    box = getattr(vs, "scissor_box", None)
+    if box is not None:
+        # the scissor test (GL 1.5 §4.1.2): window x in [bx, bx + bw), y in [by, by + bh);
+        # rows are counted from the top here
+        bx, by, bw, bh = box
+        i0, i1 = max(i0, bx), min(i1, bx + bw - 1)
+        j0, j1 = max(j0, rt_height - (by + bh)), min(j1, rt_height - by - 1)
     scissor = (i0, j0, i1, j1)
     if pretransformed:
         return ScreenMap(0.0, 1.0, 0.0, 1.0, 0.0, 1.0, c, scissor)
