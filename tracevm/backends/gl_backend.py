@@ -403,12 +403,6 @@ class GLBackend(Backend):
             GL.glDepthRange(float(zmin), float(zmax))
             proj = np.asarray(vs.projection, np.float64)
             mv = np.asarray(vs.modelview, np.float64)
-        box = getattr(vs, "scissor_box", None)
-        if box is not None:
-            GL.glEnable(GL.GL_SCISSOR_TEST)
-            GL.glScissor(*(int(v) for v in box))
-        else:
-            GL.glDisable(GL.GL_SCISSOR_TEST)
         GL.glMatrixMode(GL.GL_PROJECTION)
         # Column-vector matrices; glLoadMatrixd reads column-major, i.e. m.T row by row.
         GL.glLoadMatrixd(np.ascontiguousarray(proj.T).ravel())
@@ -475,7 +469,13 @@ class GLBackend(Backend):
         GL.glColorMask(*[bool(m) for m in r.color_mask])
         GL.glLineWidth(float(r.line_width))
         GL.glPointSize(float(r.point_size))
-        GL.glDisable(GL.GL_SCISSOR_TEST)
+        box = getattr(call.vertex_state, "scissor_box", None)
+        if box is not None:     # the GL device's scissor box, window coordinates
+            bx, by, bw, bh = (int(v) for v in box)
+            GL.glEnable(GL.GL_SCISSOR_TEST)
+            GL.glScissor(bx, self.height - (by + bh) if self._flipped else by, bw, bh)
+        else:
+            GL.glDisable(GL.GL_SCISSOR_TEST)
         GL.glDisable(GL.GL_FOG)
         color_sum = call.program.specular_add if call.api == "d3d" else bool(
             call.raw_state.get("color_sum", call.program.specular_add))

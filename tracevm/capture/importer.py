@@ -73,8 +73,18 @@ def _gl_names_by_value() -> dict:
 _BY_VALUE = _gl_names_by_value()
 
 
+_CLASS: dict = {}
+
+
 def classify(name: str) -> str:
     """"frame", "window", "query", "imported" or "unsupported"."""
+    c = _CLASS.get(name)
+    if c is None:
+        c = _CLASS[name] = _classify(name)
+    return c
+
+
+def _classify(name: str) -> str:
     if name in FRAME_END_NAMES:
         return "frame"
     if name.startswith(_WINDOW_PREFIXES):
@@ -189,6 +199,8 @@ class Importer:
         self.frame_calls: list = []     # call numbers that end frames
         self.readbacks: list = []       # (line index, call no) of glReadPixels after a draw
         self.drawn = False              # a draw since the last frame end or readback
+        self._special: dict = {}        # entry point -> its converter method (or None)
+        self._ptypes: dict = {}         # entry point -> its parameter types
 
     # ------------------------------------------------------------ values
 
@@ -335,7 +347,9 @@ class Importer:
             if w > 0 and h > 0:
                 self.size = (w, h)
                 self.out.append(f"tvRenderTarget({w}, {h}); // the drawable at #{call.no}")
-        special = getattr(self, "_" + name, None)
+        special = self._special.get(name, False)
+        if special is False:
+            special = self._special[name] = getattr(self, "_" + name, None)
         if special is not None:
             line = special(call)
             if line is None:
@@ -367,15 +381,19 @@ class Importer:
         return self.value(v)
 
     def generic(self, call) -> str:
-        fn = registry.FUNCTIONS[call.name]
-        params = fn.params
+        types = self._ptypes.get(call.name)
+        if types is None:
+            types = self._ptypes[call.name] = [p.type for p in registry.FUNCTIONS[call.name].params]
         args = []
+        value = self.value
         for i, a in enumerate(call.args):
-            pt = params[i].type if i < len(params) else None
-            if isinstance(pt, T.Array) and isinstance(a, (list, Blob)) is False and a is not None \
-                    and not isinstance(a, Pointer):
+            pt = types[i] if i < len(types) else None
+            if a.__class__ is Float32 and pt.__class__ is T.Float:   # the common case first
+                args.append(self.fmt.f32(a))
+                continue
+            if isinstance(pt, T.Array) and not isinstance(a, (list, Blob, Pointer)) and a is not None:
                 a = [a]
-            args.append(self.value(a, pt))
+            args.append(value(a, pt))
         return f"{call.name}(" + ", ".join(args) + ")"
 
     # ------------------------------------------------------------ names as variables

@@ -442,9 +442,10 @@ class Parser:
     def _details(self, call: Call, leave: bool) -> bool:
         """Read call details up to the terminator; False when the stream ends first."""
         buf = self.buf
+        end = len(buf)
         nargs = len(call.args)
         while True:
-            if self.pos >= len(buf):
+            if self.pos >= end:
                 return False
             d = buf[self.pos]
             self.pos += 1
