@@ -99,8 +99,10 @@ def test_capture_imports_checks_and_renders_like_mesa(name, runs):
     assert all(any(e in m for e in expected) for m in msgs), msgs
     assert len(result.frames) == len(entry["frame_calls"])
     w, h = entry["size"]
-    for i, call in enumerate(entry["frame_calls"]):
-        ours = result.frames[i][:, :, :3].astype(np.int16)
+    # a program that never presents (crossbar) shows its picture at the end
+    pictures = result.frames if entry["frame_calls"] else [result.image]
+    for i, call in enumerate(entry["snapshots"]):
+        ours = pictures[i][:, :, :3].astype(np.int16)
         assert ours.shape == (h, w, 3)
         llvm = _png(HERE / f"{name}.llvmpipe" / f"{call:010d}.png")
         soft = _png(HERE / f"{name}.softpipe" / f"{call:010d}.png")
@@ -117,9 +119,9 @@ def test_corpus_is_real_and_large_enough():
     assert len([n for n in CAPTURES if n != "glxgears"]) >= 12
     for name in CAPTURES:
         entry = MANIFEST["captures"][name]
-        assert entry["frame_calls"], name
+        assert entry["snapshots"] == (entry["frame_calls"] or [entry["final_call"]]), name
         for driver in ("llvmpipe", "softpipe"):
-            assert entry["renderers"][driver] == [f"{c:010d}.png" for c in entry["frame_calls"]]
+            assert entry["renderers"][driver] == [f"{c:010d}.png" for c in entry["snapshots"]]
 
 
 @pytest.mark.parametrize("name", CAPTURES)

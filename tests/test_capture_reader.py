@@ -206,3 +206,20 @@ def test_cli_bad_capture_is_error_not_traceback(tmp_path, capsys):
     out = tmp_path / "o.trace"
     assert main(["import", str(bad), "-o", str(out)]) == 1
     assert not out.exists()
+
+
+@pytest.mark.parametrize("how", ["zlib", "brotli"])
+def test_repacked_containers(how):
+    """``apitrace repack --zlib`` / ``--brotli`` of a corpus capture: the same import, and
+    recognised as a capture by the command line (Brotli has no magic bytes)."""
+    from tracevm.capture.container import is_capture
+    p = HERE / "repacked" / f"draw-arrays-start.{how}.trace"
+    assert is_capture(p)
+    assert import_file(p, side_name="x.npz").text == \
+        import_file(HERE / "draw-arrays-start.trace", side_name="x.npz").text
+
+
+def test_text_trace_is_not_a_capture():
+    from tracevm.capture.container import is_capture
+    root = Path(__file__).resolve().parent.parent / "traces"
+    assert not any(is_capture(p) for p in root.glob("*.trace"))

@@ -74,7 +74,13 @@ PROGRAMS = {
     "linear-texture": ([str(PIGLIT / "1-1-linear-texture"), "-auto"], "a linear-filtered texture"),
     "infinite-spot-light": ([str(PIGLIT / "infinite-spot-light"), "-auto"],
                             "a spot light at infinity"),
+    "crossbar": ([str(PIGLIT / "crossbar"), "-auto"],
+                 "ARB_texture_env_crossbar (never presents: the picture at the end)"),
 }
+#: programs to run on EGL (piglit's x11_egl platform), recorded by apitrace's EGL tracer and
+#: replayed with eglretrace. None yet: with Debian's apitrace 11.1 the EGL tracer records a
+#: piglit test's egl* calls but none of its GL calls (piglit calls GL through libGL).
+EGL: set = set()
 
 
 #: a program runs at most this long under apitrace (the first frames are all that is kept;
@@ -83,7 +89,8 @@ TIME_LIMIT = ["timeout", "-s", "INT", "20"]
 
 
 def run(cmd, **kw):
-    env = dict(os.environ, PIGLIT_PLATFORM="glx", LIBGL_ALWAYS_SOFTWARE="1", **kw.pop("env", {}))
+    env = dict(os.environ, PIGLIT_PLATFORM="glx", LIBGL_ALWAYS_SOFTWARE="1")
+    env.update(kw.pop("env", {}))
     return subprocess.run(cmd, env=env, capture_output=True, text=True, **kw)
 
 
@@ -104,6 +111,18 @@ def build_shim(tmp: Path) -> Path:
     return so
 
 
+#: captures also kept in apitrace's other containers (``apitrace repack``), in repacked/
+REPACK = ("draw-arrays-start",)
+
+
+def repack(name: str) -> None:
+    d = HERE / "repacked"
+    d.mkdir(exist_ok=True)
+    for how in ("zlib", "brotli"):
+        subprocess.run(["apitrace", "repack", f"--{how}", str(HERE / f"{name}.trace"),
+                        str(d / f"{name}.{how}.trace")], check=True)
+
+
 def dump_calls(name: str) -> None:
     """NAME.calls: "NO ENTRYPOINT[ fake]" per call, from ``apitrace dump -v`` -- the oracle
     the reader's test compares against."""
@@ -121,30 +140,38 @@ def record(name: str, manifest: dict, shim: Path) -> None:
     with tempfile.TemporaryDirectory() as tmp:
         raw = Path(tmp) / "raw.trace"
         prog = cmd if cmd[0] == "timeout" else TIME_LIMIT + cmd
-        r = run(XVFB + ["apitrace", "trace", "-o", str(raw)] + prog)
+        api = ["--api", "egl"] if name in EGL else []
+        r = run(XVFB + ["apitrace", "trace"] + api + ["-o", str(raw)] + prog,
+                env={"PIGLIT_PLATFORM": "x11_egl"} if name in EGL else {})
         if not raw.exists():
             print(f"{name}: no capture\n{r.stderr[-2000:]}", file=sys.stderr)
             return
-        frames = import_file(raw).frame_calls
-        if not frames:
-            print(f"{name}: no frame in the capture", file=sys.stderr)
+        first = import_file(raw)
+        frames = first.frame_calls
+        if frames:
+            last = frames[min(MORE_FRAMES.get(name, FRAMES), len(frames)) - 1]
+        elif first.last_call is not None:
+            last = first.last_call      # never presents: keep everything it drew
+        else:
+            print(f"{name}: nothing drawn in the capture", file=sys.stderr)
             return
-        last = frames[min(MORE_FRAMES.get(name, FRAMES), len(frames)) - 1]
         out = HERE / f"{name}.trace"
         r = run(["apitrace", "trim", f"--calls=0-{last}", "-o", str(out), str(raw)])
         if r.returncode:
             print(f"{name}: trim failed\n{r.stderr}", file=sys.stderr)
             return
     res = import_file(out)
-    calls = res.frame_calls
+    calls = res.frame_calls or [res.last_call]
     entry = {"command": " ".join(Path(cmd[0]).name if i == 0 else c for i, c in enumerate(cmd)),
-             "exercises": what, "frame_calls": calls, "size": res.size, "renderers": {}}
+             "exercises": what, "frame_calls": res.frame_calls, "final_call": res.last_call,
+             "snapshots": calls, "size": res.size, "renderers": {}}
     for driver in ("llvmpipe", "softpipe"):
         d = HERE / f"{name}.{driver}"
         shutil.rmtree(d, ignore_errors=True)
         d.mkdir()
         w, h = res.size or (256, 256)
-        r = run(XVFB + ["env", f"LD_PRELOAD={shim}", "glretrace", "-S", ",".join(map(str, calls)),
+        retrace = "eglretrace" if name in EGL else "glretrace"
+        r = run(XVFB + ["env", f"LD_PRELOAD={shim}", retrace, "-S", ",".join(map(str, calls)),
                         "-s", f"{d}/", str(out)],
                 env={"GALLIUM_DRIVER": driver, "TV_WINDOW_WIDTH": str(w),
                      "TV_WINDOW_HEIGHT": str(h)}, timeout=300)
@@ -153,6 +180,8 @@ def record(name: str, manifest: dict, shim: Path) -> None:
         got = sorted(p.name for p in d.glob("*.png"))
         entry["renderers"][driver] = got
     dump_calls(name)
+    if name in REPACK:
+        repack(name)
     manifest["apitrace"] = version()
     manifest.setdefault("captures", {})[name] = entry
     (HERE / "manifest.json").write_text(json.dumps(manifest, indent=1, sort_keys=True) + "\n")

@@ -55,14 +55,22 @@ def container_of(head: bytes) -> Optional[str]:
 
 
 def is_capture(path: Union[str, Path]) -> bool:
-    """Whether a file is an apitrace capture, by its magic bytes (a text trace never starts
-    with them: they are not valid leading text of the trace language)."""
+    """Whether a file is an apitrace capture: by its magic bytes (a text trace never starts
+    with them: they are not valid leading text of the trace language), or, for Brotli,
+    which has none, by not being UTF-8 text (trace files must be UTF-8)."""
     try:
         with open(path, "rb") as f:
-            head = f.read(4)
+            head = f.read(4096)
     except OSError:
         return False
-    return container_of(head) is not None
+    if container_of(head) is not None:
+        return True
+    try:
+        head.decode("utf-8")
+    except UnicodeDecodeError as e:
+        # a multi-byte character cut by the 4 KB window is still text
+        return not (e.start >= len(head) - 3 and e.reason == "unexpected end of data")
+    return False
 
 
 def _cramjam():

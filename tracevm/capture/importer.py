@@ -120,6 +120,8 @@ class ImportResult:
     calls: int = 0
     frames: int = 0
     frame_calls: list = field(default_factory=list)
+    #: the last imported API call (where a program that never presents shows its picture)
+    last_call: Optional[int] = None
     version: int = 0
     properties: dict = field(default_factory=dict)
 
@@ -200,6 +202,7 @@ class Importer:
         self.readbacks: list = []       # (line index, call no) of glReadPixels after a draw
         self.drawn = False              # a draw since the last frame end or readback
         self._special: dict = {}        # entry point -> its converter method (or None)
+        self.last_call = None
         self._ptypes: dict = {}         # entry point -> its parameter types
 
     # ------------------------------------------------------------ values
@@ -338,6 +341,8 @@ class Importer:
         if group in ("window", "query"):
             self.out.append(f"// #{call.no} {name} ({'window system' if group == 'window' else 'query'})")
             return
+        if group == "imported":
+            self.last_call = call.no
         if group == "unsupported":
             self._warn(call, f"{name} is not modelled by tracevm; the call is left out")
             self.out.append(f"// unsupported: {self.plain(call)}; // #{call.no}")
@@ -566,7 +571,8 @@ class Importer:
             head.append("// the capture records no drawable size; tracevm's default target is used")
         return ImportResult(text="\n".join(head + self.out) + "\n", arrays=self.arrays,
                             counts=self.counts, warnings=self.warnings, size=self.size,
-                            calls=ncalls, frames=self.frame, frame_calls=self.frame_calls, version=parser.version,
+                            calls=ncalls, frames=self.frame, frame_calls=self.frame_calls,
+                            last_call=self.last_call, version=parser.version,
                             properties=dict(parser.properties))
 
 
