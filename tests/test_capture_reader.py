@@ -223,3 +223,17 @@ def test_text_trace_is_not_a_capture():
     from tracevm.capture.container import is_capture
     root = Path(__file__).resolve().parent.parent / "traces"
     assert not any(is_capture(p) for p in root.glob("*.trace"))
+
+
+def test_unsupported_calls_warn_and_strict_fails(tmp_path, capsys):
+    fog = HERE / "fog-modes.trace"
+    out = tmp_path / "fog.trace"
+    assert main(["import", str(fog), "-o", str(out), "--report"]) == 0
+    captured = capsys.readouterr()
+    assert "call 15: warning: glFogfv is not modelled by tracevm" in captured.err
+    assert "unsupported (not modelled by tracevm)" in captured.out
+    assert "// unsupported: glFogfv(GL_FOG_COLOR" in out.read_text()
+    out.unlink()
+    assert main(["import", str(fog), "-o", str(out), "--strict"]) == 1
+    assert "(--strict)" in capsys.readouterr().err and not out.exists()
+    assert main(["run", str(fog), "--strict", "-o", str(tmp_path / "f.png")]) == 1
