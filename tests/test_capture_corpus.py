@@ -37,7 +37,6 @@ RUN_WARNINGS = {
     # accepts it as client state)
     "color-material-array": ["GL_COLOR_ARRAY is not a valid capability for glEnable",
                              "GL_VERTEX_ARRAY is not a valid capability for glEnable"],
-    "dlist-materials": ["glMaterial between glBegin and glEnd"],
     "fog-modes": ["tracevm does not model fog"],
     # a 160x160 texture: GL 1.x needs powers of two (GL 1.5 §3.8.1); Mesa has GL 2.0's NPOT
     "linear-texture": ["160 is not a power of two"],
@@ -47,8 +46,6 @@ RUN_WARNINGS = {
 DIFFERS = {
     "blend-func": {1: "glBlendFuncSeparate / glBlendEquationSeparate"},
     "color-material-array": {0: "glEnable(GL_COLOR_ARRAY)", 1: "glEnable(GL_COLOR_ARRAY)"},
-    "dlist-materials": {0: "per-vertex glMaterial", 1: "per-vertex glMaterial",
-                        2: "per-vertex glMaterial"},
     "fog-modes": {0: "fog"},
     "linear-texture": {0: "a non-power-of-two texture"},
 }

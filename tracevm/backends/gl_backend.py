@@ -488,8 +488,10 @@ class GLBackend(Backend):
     def _lighting(self, call: DrawCall) -> None:
         GL = self.GL
         lt = call.vertex_state.lighting
-        if call.api == "d3d" or lt is None or not lt.enabled:
-            # D3D lighting is computed on the CPU with the reference vertex stage (_arrays).
+        if call.api == "d3d" or lt is None or not lt.enabled or self._cpu_lit(call):
+            # D3D lighting -- and GL lighting with per-vertex materials (glMaterial inside
+            # glBegin/glEnd, which vertex arrays cannot carry) -- is computed on the CPU
+            # with the reference vertex stage (_arrays).
             GL.glDisable(GL.GL_LIGHTING)
             GL.glDisable(GL.GL_COLOR_MATERIAL)
             GL.glDisable(GL.GL_NORMALIZE)
@@ -571,6 +573,14 @@ class GLBackend(Backend):
             lt = call.vertex_state.lighting
             if lt is not None and lt.enabled and not v.pretransformed:
                 color, spec4 = self._d3d_lit_colors(call)
+        elif self._cpu_lit(call):
+            from ..pipeline.vertex import light_gl
+            fp, fs, bp, _ = light_gl(v, call.vertex_state)
+            if bp is not None:
+                self._fail("two-sided lighting with per-vertex materials (glMaterial inside "
+                           "glBegin/glEnd) cannot be expressed with vertex arrays", call)
+            color = np.ascontiguousarray(np.clip(fp, 0.0, 1.0), np.float32)
+            spec4 = np.clip(fs, 0.0, 1.0).astype(np.float32)
         if spec4.shape[1] < 4:
             spec4 = np.concatenate([spec4, np.zeros((n, 4 - spec4.shape[1]), np.float32)], axis=1)
         spec4 = np.ascontiguousarray(spec4, np.float32)
@@ -624,6 +634,12 @@ class GLBackend(Backend):
             GL.glEnableClientState(GL.GL_TEXTURE_COORD_ARRAY)
             GL.glTexCoordPointer(4, GL.GL_FLOAT, 0, tc)
         GL.glClientActiveTexture(GL.GL_TEXTURE0)
+
+    @staticmethod
+    def _cpu_lit(call: DrawCall) -> bool:
+        lt = call.vertex_state.lighting
+        return (call.api == "gl" and lt is not None and lt.enabled
+                and getattr(call.vertices, "materials", None) is not None)
 
     def _d3d_lit_colors(self, call: DrawCall):
         """D3D lighting is not GL's model (no D3D light range, different spot falloff, DX6's

@@ -173,6 +173,7 @@ class GLDevice(Device):
         self.normal = (0.0, 0.0, 1.0)
         self.begin: Optional[str] = None
         self.immediate: list = []
+        self._vertex_materials: Optional[list] = None
         self.enables = {"GL_DITHER": True}
         self.blend = ("GL_ONE", "GL_ZERO")
         self.blend_color = (0.0, 0.0, 0.0, 0.0)
@@ -669,12 +670,15 @@ class GLDevice(Device):
             raise GLError("GL_INVALID_OPERATION", "glBegin inside glBegin/glEnd")
         self.begin = self._enum(mode, "primitive mode", set(_PRIM))
         self.immediate = []
+        self._vertex_materials = None
 
     def _emit(self, pos):
         p = [0.0, 0.0, 0.0, 1.0]
         p[:len(pos)] = pos
         self.immediate.append((tuple(p), self.color, self.secondary, self.normal,
                                tuple(u.texcoord for u in self.units)))
+        if self._vertex_materials is not None:
+            self._vertex_materials.append(self._material_snapshot())
 
     def _vertex(self, vals):
         if self.begin is None:
@@ -725,8 +729,16 @@ class GLDevice(Device):
         sec = np.array([v[2] for v in verts], dtype=np.float32)
         nrm = np.array([v[3] for v in verts], dtype=np.float64)
         tcs = [np.array([v[4][u] for v in verts], dtype=np.float32) for u in range(8)]
+        mats = None
+        if self._vertex_materials is not None:
+            vm = np.array(self._vertex_materials, dtype=np.float64)   # (n, side, prop, 4)
+            mats = {side: dict(zip(("ambient", "diffuse", "specular", "emission"),
+                                   (vm[:, k, j] for j in range(4))))
+                    for k, side in enumerate(("front", "back"))}
+            self._vertex_materials = None
         self._draw(prim, Vertices(position=pos, color=col, specular=sec, texcoords=tcs,
-                                  normal=nrm, has_color=True, has_specular=True, has_normal=True),
+                                  normal=nrm, has_color=True, has_specular=True, has_normal=True,
+                                  materials=mats),
                    None)
 
     # ------------------------------------------------------------ vertex arrays
@@ -1301,10 +1313,10 @@ class GLDevice(Device):
         self._light(light, pname, self.floats(params), True)
 
     def _material(self, face, pname, values, integer):
-        if self.begin is not None and self.immediate:
-            self._material_in_begin()
         f = self._enum(face, "face", {"GL_FRONT", "GL_BACK", "GL_FRONT_AND_BACK"})
         name = self._enum(pname, "material parameter", _names(spec.MATERIAL_PNAMES))
+        if self.begin is not None and self.immediate:
+            self._material_in_begin(name)
         faces = ["front", "back"] if f == "GL_FRONT_AND_BACK" else [f[3:].lower()]
         for fc in faces:
             m = self.materials[fc]
@@ -1330,13 +1342,23 @@ class GLDevice(Device):
     def glMaterialfv(self, face, pname, params):
         self._material(face, pname, self.floats(params), False)
 
-    def _material_in_begin(self) -> None:
-        # GL 1.5 §2.7 allows glMaterial between glBegin and glEnd (it then changes the
-        # material of the following vertices); tracevm lights a primitive with the material
-        # in force at glEnd, so say so rather than draw it silently differently.
-        self._warn_once("material-in-begin", "glMaterial between glBegin and glEnd: tracevm lights the whole "
-                       "primitive with the material in force at glEnd (per-vertex material "
-                       "changes are not modelled)")
+    def _material_snapshot(self) -> tuple:
+        def rgba(v):
+            v = tuple(float(x) for x in v)[:4]
+            return v + (0.0, 0.0, 0.0, 1.0)[len(v):]
+        return tuple((rgba(m.ambient), rgba(m.diffuse), rgba(m.specular), rgba(m.emission))
+                     for m in (self.materials["front"], self.materials["back"]))
+
+    def _material_in_begin(self, name: str) -> None:
+        # GL 1.5 §2.7 allows glMaterial between glBegin and glEnd: it changes the material
+        # of the vertices that follow. From the first such change on, every vertex of the
+        # primitive carries its material colours (the ones before it, the old material).
+        if self._vertex_materials is None:
+            self._vertex_materials = [self._material_snapshot()] * len(self.immediate)
+        if name == "GL_SHININESS":
+            self._warn_once("shininess-in-begin", "GL_SHININESS changed between glBegin and "
+                            "glEnd: tracevm uses the exponent in force at glEnd for the whole "
+                            "primitive")
 
     def glMaterialiv(self, face, pname, params):
         self._material(face, pname, self.floats(params), True)

@@ -49,6 +49,10 @@ class Vertices:
     has_color: bool = True
     has_specular: bool = False
     has_normal: bool = False
+    #: GL material colours per vertex, when glMaterial changed them between glBegin and
+    #: glEnd (GL 1.5 §2.7): {"front"|"back": {"ambient"|"diffuse"|"specular"|"emission":
+    #: (n, 4) float64}}; None: the draw's Lighting.material holds for every vertex
+    materials: Optional[dict] = None
 
     @property
     def count(self) -> int:

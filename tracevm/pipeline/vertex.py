@@ -240,13 +240,18 @@ def light_d3d(vertices, vs):
     return np.clip(diffuse, 0.0, 1.0), np.clip(specular, 0.0, 1.0)
 
 
-def _gl_material_arrays(mat, vertices, color_material, n):
-    """Material colours as (n, 4) arrays, with GL colour material substituting the
-    current colour for the tracked property (GL 1.5 §2.14.3)."""
+def _gl_material_arrays(mat, vertices, color_material, n, side="front"):
+    """Material colours as (n, 4) arrays -- the vertices' own when glMaterial changed
+    them inside glBegin/glEnd -- with GL colour material substituting the current colour
+    for the tracked property (GL 1.5 §2.14.3)."""
     col = np.asarray(vertices.color, np.float64)
+    per_vertex = (getattr(vertices, "materials", None) or {}).get(side)
     props = {}
     for name in ("ambient", "diffuse", "specular", "emission"):
-        props[name] = np.tile(_rgba(getattr(mat, name)), (n, 1))
+        if per_vertex is not None:
+            props[name] = per_vertex[name]
+        else:
+            props[name] = np.tile(_rgba(getattr(mat, name)), (n, 1))
     cm = (color_material or "").upper().replace("GL_", "")
     if cm:
         targets = {"AMBIENT_AND_DIFFUSE": ("ambient", "diffuse")}.get(cm, (cm.lower(),))
@@ -256,10 +261,10 @@ def _gl_material_arrays(mat, vertices, color_material, n):
     return props
 
 
-def _light_gl_side(vertices, vs, mat, P, N, V):
+def _light_gl_side(vertices, vs, mat, P, N, V, side="front"):
     L = vs.lighting
     n = vertices.count
-    m = _gl_material_arrays(mat, vertices, L.color_material, n)
+    m = _gl_material_arrays(mat, vertices, L.color_material, n, side)
     Ga = _rgba(L.ambient)
     prim = m["emission"][:, :3] + m["ambient"][:, :3] * Ga[None, :3]
     spec = np.zeros((n, 3))
@@ -336,7 +341,7 @@ def light_gl(vertices, vs):
     if not L.two_side:
         return fp, fs, None, None
     back = L.back_material if L.back_material is not None else front
-    bp, bs = _light_gl_side(vertices, vs, back, P, -N, V)
+    bp, bs = _light_gl_side(vertices, vs, back, P, -N, V, "back")
     return fp, fs, bp, bs
 
 
