@@ -237,3 +237,21 @@ def test_unsupported_calls_warn_and_strict_fails(tmp_path, capsys):
     assert main(["import", str(fog), "-o", str(out), "--strict"]) == 1
     assert "(--strict)" in capsys.readouterr().err and not out.exists()
     assert main(["run", str(fog), "--strict", "-o", str(tmp_path / "f.png")]) == 1
+
+
+def test_capture_keeps_apitrace_call_numbers(tmp_path, capsys):
+    """A capture run directly numbers its calls as ``apitrace dump`` does, so a call set
+    means the same call to both tools: the snapshot after call 1392 (glXSwapBuffers) is
+    glretrace's snapshot 0000001392.png."""
+    import numpy as np
+    from PIL import Image
+    snaps = tmp_path / "snaps"
+    assert main(["run", str(GEARS), "--snapshot", "1392", str(snaps)]) == 0
+    ours = np.asarray(Image.open(snaps / "call_001392.png").convert("RGB"), np.int16)
+    ref = np.asarray(Image.open(HERE / "glxgears.llvmpipe" / "0000001392.png").convert("RGB"),
+                     np.int16)
+    assert np.abs(ours - ref).max() <= 1
+    capsys.readouterr()
+    assert main(["dump", str(GEARS)]) == 0
+    out = capsys.readouterr().out
+    assert "SwapBuffers(); // [1370]" in out and "glCallList(1); // [1379]" in out

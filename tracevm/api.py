@@ -46,6 +46,8 @@ class Trace:
     arrays: dict = field(default_factory=dict)
     #: the import's result (report and warnings) when the trace came from a capture
     capture: object = None
+    #: apitrace's call numbers by source line (a capture run directly), or None
+    call_numbers: Optional[dict] = None
 
     @property
     def api(self) -> Optional[str]:
@@ -95,6 +97,7 @@ def load_capture(path: Union[str, Path], *, calls=None, frames=None, strict: boo
     trace = loads(res.text, name=str(p) + ".tvtrace", base_dir=p.parent)
     trace.arrays = {side: res.arrays}
     trace.capture = res
+    trace.call_numbers = res.call_lines
     return trace
 
 
@@ -175,6 +178,7 @@ def run(trace: Union[Trace, str, Path], *, size: Optional[tuple] = None, backend
     dev_cls = D3DDevice if api == "d3d" else GLDevice
     device = dev_cls(be, width=width, height=height, limits=limits, strict=strict, observer=observer)
     device.size_locked = size is not None
+    device.call_numbers = trace.call_numbers
     host = Host(device, limits)
     host.array_files.update(trace.arrays)
     host_names = set(HOST_FUNCTIONS)
@@ -218,6 +222,6 @@ def run(trace: Union[Trace, str, Path], *, size: Optional[tuple] = None, backend
     if isinstance(backend, str):
         be.close()  # a backend made here is ours to release (the gl one holds a context)
     result = RunResult(frames=list(device.frames), image=image, warnings=list(device.warnings),
-                       draw_count=device.draw_count, call_count=device.call_no,
+                       draw_count=device.draw_count, call_count=device.calls_executed,
                        renderer=getattr(be, "renderer", be.name), api=api)
     return result

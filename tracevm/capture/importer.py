@@ -122,6 +122,8 @@ class ImportResult:
     frame_calls: list = field(default_factory=list)
     #: the last imported API call (where a program that never presents shows its picture)
     last_call: Optional[int] = None
+    #: line of the text (from 1) -> apitrace's number of the call on it
+    call_lines: dict = field(default_factory=dict)
     version: int = 0
     properties: dict = field(default_factory=dict)
 
@@ -569,10 +571,18 @@ class Importer:
                           if k.startswith("process"))]
         if self.size is None:
             head.append("// the capture records no drawable size; tracevm's default target is used")
-        return ImportResult(text="\n".join(head + self.out) + "\n", arrays=self.arrays,
+        lines = head + self.out
+        call_lines = {}
+        for i, ln in enumerate(lines, 1):
+            k = ln.rfind("; // #")
+            if k > 0 and not ln.startswith("//"):
+                digits = ln[k + 6:].split(" ", 1)[0]
+                if digits.isdigit():
+                    call_lines[i] = int(digits)
+        return ImportResult(text="\n".join(lines) + "\n", arrays=self.arrays,
                             counts=self.counts, warnings=self.warnings, size=self.size,
                             calls=ncalls, frames=self.frame, frame_calls=self.frame_calls,
-                            last_call=self.last_call, version=parser.version,
+                            last_call=self.last_call, call_lines=call_lines, version=parser.version,
                             properties=dict(parser.properties))
 
 

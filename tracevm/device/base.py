@@ -35,6 +35,11 @@ class Device:
         self.call_no = 0
         self.draw_count = 0
         self.size_locked = False
+        #: an imported capture's call numbers (source line -> apitrace's number), or None
+        #: to number the executed calls 0, 1, 2, ...
+        self.call_numbers: Optional[dict] = None
+        self.calls_executed = 0
+        self._nesting = 0
         backend.resize(width, height)
 
     # ------------------------------------------------------------ infrastructure
@@ -90,10 +95,29 @@ class Device:
         replays."""
         if span is not None:
             self.span = span
+        self.calls_executed += 1
+        if self.call_numbers is not None:
+            return self._dispatch_capture(fn, args)
         result = self.invoke(fn, args)
         if self.observer is not None and hasattr(self.observer, "on_call"):
             self.observer.on_call(self.call_no, fn.name, args, self.span, self)
         self.call_no += 1
+        return result
+
+    def _dispatch_capture(self, fn, args: list):
+        """Dispatch with apitrace's call numbers (a capture run directly), so call sets,
+        snapshots, probes and dumps name calls as ``apitrace dump`` does: each call takes
+        the number of its line; the calls a display list replays are part of the
+        glCallList that replays them (apitrace records only that) and take its number."""
+        if self._nesting == 0 and self.span is not None:
+            self.call_no = self.call_numbers.get(self.span.line, self.call_no)
+        self._nesting += 1
+        try:
+            result = self.invoke(fn, args)
+        finally:
+            self._nesting -= 1
+        if self.observer is not None and hasattr(self.observer, "on_call"):
+            self.observer.on_call(self.call_no, fn.name, args, self.span, self)
         return result
 
     def invoke(self, fn, args: list):
