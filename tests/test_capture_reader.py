@@ -150,8 +150,13 @@ def test_fuzz_never_a_traceback(tmp_path):
     for name, kind, data in _fuzz_cases(1234, 12):
         p.write_bytes(data)
         try:
-            import_file(p)
+            res = import_file(p)
             outcomes["ok"] += 1
+            # what a damaged capture imports to is still a trace the checker can judge
+            try:
+                tv.check(tv.loads(res.text, "fuzz.tvtrace"))
+            except TraceError:
+                pass
         except TraceError as e:
             msg = e.diagnostics[0].message
             assert "offset" in msg or "not an apitrace capture" in msg or "version" in msg, \

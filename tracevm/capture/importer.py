@@ -76,6 +76,16 @@ _BY_VALUE = _gl_names_by_value()
 _CLASS: dict = {}
 
 
+def comment_safe(text: str) -> str:
+    """Text from the capture (names, properties) made safe inside a ``//`` or ``/* */``
+    comment: control characters escaped, ``*/`` broken up -- a damaged capture must not
+    turn a comment into code."""
+    if text.isprintable() and "*/" not in text:
+        return text
+    out = "".join(ch if ch.isprintable() else f"\\x{ord(ch):02x}" for ch in text)
+    return out.replace("*/", "* /")
+
+
 def classify(name: str) -> str:
     """"frame", "window", "query", "imported" or "unsupported"."""
     c = _CLASS.get(name)
@@ -275,7 +285,7 @@ class Importer:
             return str(value)
         # A value tracevm has no name for: the number, with apitrace's name beside it (the
         # device then rejects or ignores it as GL would, with a warning).
-        return f"0x{value:04X}" + (f" /* {name} */" if name else "")
+        return f"0x{value:04X}" + (f" /* {comment_safe(name)} */" if name else "")
 
     def blob(self, data: bytes, dtype: str, ctype: str, rows=None) -> str:
         """A side-file array holding ``data`` as ``dtype`` (deduplicated): its variable."""
@@ -341,7 +351,8 @@ class Importer:
             self.readbacks.append((len(self.out), call.no))
             self.drawn = False
         if group in ("window", "query"):
-            self.out.append(f"// #{call.no} {name} ({'window system' if group == 'window' else 'query'})")
+            self.out.append(f"// #{call.no} {comment_safe(name)} "
+                            f"({'window system' if group == 'window' else 'query'})")
             return
         if group == "imported":
             self.last_call = call.no
@@ -371,9 +382,10 @@ class Importer:
     def plain(self, call) -> str:
         """A call as text without spec types (for comments)."""
         try:
-            return f"{call.name}(" + ", ".join(self._plain_value(a) for a in call.args) + ")"
+            text = f"{call.name}(" + ", ".join(self._plain_value(a) for a in call.args) + ")"
         except Exception:  # pragma: no cover - comments must never stop an import
-            return call.name + "(...)"
+            text = call.name + "(...)"
+        return comment_safe(text)
 
     def _plain_value(self, v) -> str:
         if isinstance(v, Blob):
@@ -567,7 +579,8 @@ class Importer:
         head = ["// imported from an apitrace capture by tracevm import: one call a line, "
                 "'// #N' is the call number apitrace shows",
                 f"// format version {parser.version}"
-                + "".join(f"; {k} = {v}" for k, v in sorted(parser.properties.items())
+                + "".join(f"; {comment_safe(k)} = {comment_safe(v)}"
+                          for k, v in sorted(parser.properties.items())
                           if k.startswith("process"))]
         if self.size is None:
             head.append("// the capture records no drawable size; tracevm's default target is used")
