@@ -12,7 +12,8 @@ alone, with wall and CPU time (user + sys):
 * ``parse``: the event stream to calls (tracevm.capture.reader);
 * ``import``: calls to trace text and arrays (tracevm.capture.importer), the whole of
   ``tracevm import`` except writing the files;
-* with ``--check``, ``tracevm check`` of the imported text (the trace front end).
+* with ``--check``, ``tracevm check`` of the imported text written to a file (the
+  streaming trace front end and the checker).
 
 ``--capture FILE`` times a given capture instead of building one.
 """
@@ -138,9 +139,16 @@ def main(argv=None) -> int:
         print(f"calls: {n:,}; imported text: {lines:,} lines, {len(res.text):,} bytes, "
               f"{res.frames:,} frames")
         if args.check:
+            # the imported text as `tracevm check OUT.trace` reads it: the streaming front
+            # end (fast path for call lines) and the checker
             import tracevm.api as tv
-            trace = timed("parse text", lambda: tv.loads(res.text, "gears-long.trace"), lines, "lines")
-            timed("check", lambda: tv.check(trace), lines, "lines")
+            out = os.path.join(tmp, "gears-long.tvtrace")
+            with open(out, "w") as f:
+                f.write(res.text)
+            del res
+            diags = timed("check file", lambda: tv.check_file(out), lines, "lines")
+            errors = [d for d in diags if d.severity == "error"]
+            print(f"check: {len(errors)} errors")
     print(f"peak RSS {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:,.0f} MiB")
     return 0
 
