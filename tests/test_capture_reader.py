@@ -260,3 +260,12 @@ def test_capture_keeps_apitrace_call_numbers(tmp_path, capsys):
     assert main(["dump", str(GEARS)]) == 0
     out = capsys.readouterr().out
     assert "SwapBuffers(); // [1370]" in out and "glCallList(1); // [1379]" in out
+
+
+def test_zstd_container(tmp_path):
+    """apitrace 12 also writes zstd (lib/trace/trace_file_zstd.cpp); Debian's 11.1 cannot
+    repack to it, so the stream is compressed here."""
+    payload = read_payload(GEARS)
+    p = tmp_path / "gears.zstd.trace"
+    p.write_bytes(bytes(cramjam.zstd.compress(payload)))
+    assert read_payload(p) == payload
