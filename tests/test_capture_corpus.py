@@ -58,14 +58,14 @@ def _png(path: Path) -> np.ndarray:
 def frame_agreement(ours: np.ndarray, llvm: np.ndarray, soft: np.ndarray) -> dict:
     """How a tracevm frame agrees with the two drivers. A pixel agrees when it is within
     1 per channel of either driver's. ``allowed`` is the share of pixels on which the two
-    drivers themselves differ by more than 1 (primitive edges, mostly), plus 0.5 % for
+    drivers themselves differ by more than 1 (primitive edges, mostly), plus 0.1 % for
     edge pixels whose coverage ties break differently (tracevm snaps edges to 1/256 pixel,
-    the drivers set them up in float; spot-light's diagonal is 0.46 %)."""
+    the drivers set them up in float; the worst frame of the corpus has 0.02 %)."""
     d_l = np.abs(ours - llvm).max(-1)
     d_s = np.abs(ours - soft).max(-1)
     bad = (d_l > 1) & (d_s > 1)
     drivers = np.abs(llvm - soft).max(-1) > 1
-    return {"bad": float(bad.mean()), "allowed": float(drivers.mean()) + 0.005,
+    return {"bad": float(bad.mean()), "allowed": float(drivers.mean()) + 0.001,
             "worst": int(np.minimum(d_l, d_s).max())}
 
 

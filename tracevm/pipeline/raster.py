@@ -468,10 +468,25 @@ def line_fragments(xs: np.ndarray, ys: np.ndarray, c: float, scissor: tuple,
 
 
 def point_fragments(xs: np.ndarray, ys: np.ndarray, size: float, c: float, scissor: tuple):
-    """Square points of side ``size`` (1 by default): the pixels whose centre lies in
-    [x - s/2, x + s/2) x [y - s/2, y + s/2) (GL 1.5 §3.3, non-antialiased points).
-    Returns (point, i, j)."""
+    """Square points of side ``size`` (1 by default). Returns (point, i, j).
+
+    GL (``c == 0.5``), GL 1.5 §3.3, non-antialiased points: the size is rounded to the
+    nearest integer; the square is centred at (floor(x) + 1/2, floor(y) + 1/2) for an odd
+    size and at (floor(x + 1/2), floor(y + 1/2)) for an even one, and covers the size x size
+    pixels whose centres lie inside it (so a point at an integer position, a tie for a
+    square centred on the vertex, lands where the spec and Mesa put it). D3D: the pixels
+    whose centre lies in [x - s/2, x + s/2) x [y - s/2, y + s/2)."""
     s = max(float(size), 1.0)
+    if c == 0.5:
+        s = float(max(int(np.floor(s + 0.5)), 1))
+        # ys here is screen y (down) = height - window y, so the window rule's floor
+        # becomes a ceiling: height - floor(height - y) = ceil(y)
+        if int(s) % 2:
+            xs = np.floor(xs) + 0.5
+            ys = np.ceil(ys) - 0.5
+        else:
+            xs = np.floor(xs + 0.5)
+            ys = np.ceil(ys - 0.5)
     u = xs - c
     v = ys - c
     ia = np.ceil(u - s / 2)
