@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import struct
 
+import numpy as np
+
 import pytest
 
 from tracevm.capture.container import CaptureError
@@ -150,3 +152,55 @@ def test_malformed_streams(stream, message):
         list(parse(stream))
     assert message in e.value.message
     assert e.value.offset is not None
+
+
+def _gl_enum_sig() -> bytes:
+    """One enum signature holding the names these hand-made captures use (as the GL tracer's
+    first GLenum brings all of them)."""
+    names = [("GL_TEXTURE_2D", 0x0DE1), ("GL_RGB", 0x1907), ("GL_UNSIGNED_BYTE", 0x1401),
+             ("GL_TRIANGLES", 0x0004), ("GL_UNSIGNED_SHORT", 0x1403), ("GL_FLOAT", 0x1406),
+             ("GL_VERTEX_ARRAY", 0x8074), ("GL_UNPACK_ALIGNMENT", 0x0CF5),
+             ("GL_COLOR_BUFFER_BIT", 0x4000)]
+    return u(len(names)) + b"".join(s(n) + b"\x04" + u(v) for n, v in names)
+
+
+def _enum(value: int, first=False) -> bytes:
+    return b"\x09" + u(0) + (_gl_enum_sig() if first else b"") + b"\x04" + u(value)
+
+
+def test_import_strips_row_padding_and_keeps_indices():
+    """glTexImage2D of a 2x2 GL_RGB GL_UNSIGNED_BYTE image under the default
+    GL_UNPACK_ALIGNMENT of 4: each 6-byte row is padded to 8 in the recorded blob; the
+    imported array is tight. glDrawElements' client-memory indices become an array too, and
+    the imported trace draws from them."""
+    from tracevm.capture.importer import import_payload
+    import tracevm.api as tv
+    rows = bytes([255, 0, 0, 0, 255, 0]) + b"\xee\xee" + bytes([0, 0, 255, 255, 255, 255]) + b"\xee\xee"
+    verts = struct.pack("<6f", -1, -1, 1, -1, -1, 1)
+    idx = struct.pack("<3H", 0, 1, 2)
+    body = b"".join([
+        call(0, "glViewport", ["x", "y", "width", "height"],
+             [b"\x04" + u(0), b"\x04" + u(0), b"\x04" + u(8), b"\x04" + u(8)], flags=1, no=0),
+        call(1, "glTexImage2D", ["target", "level", "internalformat", "width", "height",
+                                 "border", "format", "type", "pixels"],
+             [_enum(0x0DE1, first=True), b"\x04" + u(0), _enum(0x1907), b"\x04" + u(2),
+              b"\x04" + u(2), b"\x04" + u(0), _enum(0x1907), _enum(0x1401),
+              b"\x08" + u(len(rows)) + rows], no=1),
+        call(2, "glEnableClientState", ["array"], [_enum(0x8074)], no=2),
+        call(3, "glVertexPointer", ["size", "type", "stride", "pointer"],
+             [b"\x04" + u(2), _enum(0x1406), b"\x04" + u(0), b"\x08" + u(len(verts)) + verts],
+             flags=1, no=3),
+        call(4, "glDrawElements", ["mode", "count", "type", "indices"],
+             [_enum(0x0004), b"\x04" + u(3), _enum(0x1403), b"\x08" + u(len(idx)) + idx], no=4),
+    ])
+    res = import_payload(header() + body, "hand.npz")
+    assert not res.warnings and res.size == (8, 8)
+    tex = [a for a in res.arrays.values() if a.dtype == np.uint8]
+    assert len(tex) == 1 and list(tex[0]) == [255, 0, 0, 0, 255, 0, 0, 0, 255, 255, 255, 255]
+    ind = [a for a in res.arrays.values() if a.dtype == np.uint16]
+    assert len(ind) == 1 and list(ind[0]) == [0, 1, 2]
+    trace = tv.loads(res.text, "hand.tvtrace")
+    trace.arrays = {"hand.npz": res.arrays}
+    img = tv.run(trace).image
+    # the lower-left triangle of the viewport is drawn (white: no texturing enabled)
+    assert img[7, 0, :3].tolist() == [255, 255, 255] and img[0, 7, :3].tolist() == [0, 0, 0]
