@@ -269,3 +269,21 @@ def test_zstd_container(tmp_path):
     p = tmp_path / "gears.zstd.trace"
     p.write_bytes(bytes(cramjam.zstd.compress(payload)))
     assert read_payload(p) == payload
+
+
+def test_tools_take_captures(tmp_path, capsys):
+    """probe, dump --state, explain and test read a capture where they read a trace."""
+    import shutil
+    assert main(["probe", str(GEARS), "--pixel", "40,70", "--frame", "1"]) == 0
+    out = capsys.readouterr().out
+    assert "draw #1379 glEnd" in out          # apitrace's number of the glCallList
+    da = HERE / "draw-arrays-start.trace"
+    assert main(["dump", "--state", "--calls", "draw", str(da)]) == 0
+    assert "=== call 19: glDrawArrays" in capsys.readouterr().out   # apitrace dump: 19
+    assert main(["explain", str(HERE / "texenv-combine.trace")]) == 0
+    assert "unit 0:" in capsys.readouterr().out
+    shutil.copy(da, tmp_path / "da.trace")
+    (tmp_path / "expectations.toml").write_text(
+        '["da.trace"]\nframe.last = { mode = "exact", sha256 = "0" }\n')
+    assert main(["test", str(tmp_path), "--update"]) == 0
+    assert main(["test", str(tmp_path)]) == 0
