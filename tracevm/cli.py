@@ -264,10 +264,14 @@ def build_parser() -> argparse.ArgumentParser:
         add_dump_state_arguments(d)
     d.set_defaults(func=cmd_dump)
 
-    from .capture.command import add_import_arguments, cmd_import
-    im = sub.add_parser("import", help="an apitrace capture as a tracevm trace (+ .npz arrays)")
-    add_import_arguments(im)
-    im.set_defaults(func=cmd_import)
+    im_help = "an apitrace capture as a tracevm trace (+ .npz arrays)"
+    if _WANTED in (None, "import"):
+        from .capture.command import add_import_arguments, cmd_import
+        im = sub.add_parser("import", help=im_help)
+        add_import_arguments(im)
+        im.set_defaults(func=cmd_import)
+    else:
+        sub.add_parser("import", help=im_help, add_help=False)   # listed, not loaded
 
     _add_tool(sub, "diff-state", "diff_state", "statedump", "compare two traces' states at matching draws")
     _add_tool(sub, "probe", "probe", "probe", "pixel history: every fragment that touched a pixel")
