@@ -287,3 +287,14 @@ def test_tools_take_captures(tmp_path, capsys):
         '["da.trace"]\nframe.last = { mode = "exact", sha256 = "0" }\n')
     assert main(["test", str(tmp_path), "--update"]) == 0
     assert main(["test", str(tmp_path)]) == 0
+
+
+def test_frames_selection_on_a_capture_that_reads_back(tmp_path):
+    """piglit's tests never swap: their frames end at readbacks, and --frames counts those."""
+    cap = HERE / "dlist-materials.trace"
+    out = tmp_path / "dm.trace"
+    assert main(["import", str(cap), "-o", str(out), "--frames", "1-2"]) == 0
+    part = tv.run(tv.load(out)).frames
+    full = tv.run(tv.load(cap)).frames
+    assert len(full) == 3 and len(part) == 2
+    assert all((a == b).all() for a, b in zip(part, full[1:]))

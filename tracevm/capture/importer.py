@@ -213,6 +213,9 @@ class Importer:
         self.frame_calls: list = []     # call numbers that end frames
         self.readbacks: list = []       # (line index, call no) of glReadPixels after a draw
         self.drawn = False              # a draw since the last frame end or readback
+        #: whether readbacks end frames: None = decide at the end (frame ends seen or not);
+        #: True = the capture is known to have none (a pre-scan for --frames)
+        self.readback_frames: Optional[bool] = None
         self._special: dict = {}        # entry point -> its converter method (or None)
         self.last_call = None
         self._ptypes: dict = {}         # entry point -> its parameter types
@@ -306,14 +309,14 @@ class Importer:
 
     # ------------------------------------------------------------ calls
 
-    def selected(self, call) -> bool:
+    def selected(self, call, ends_frame: bool) -> bool:
         """Whether a call is inside the selection. ``--calls`` keeps exactly the calls of
         the set (as ``apitrace trim --calls``). ``--frames A-B`` keeps every call up to the
         end of frame B but drops the frame ends before A: the state, textures and lists
         the earlier frames built stay, and the trace presents frames A..B only."""
         if self.callset is not None:
             kinds = set()
-            if call.name in FRAME_END_NAMES:
+            if ends_frame:
                 kinds.add("frame")
             if call.name in _DRAW_NAMES:
                 kinds.add("draw")
@@ -322,7 +325,7 @@ class Importer:
             first, last = self.frames
             if self.frame > last:
                 return False
-            if self.frame < first and call.name in FRAME_END_NAMES:
+            if self.frame < first and ends_frame:
                 return False
         return True
 
@@ -333,21 +336,28 @@ class Importer:
             self._warn(call, f"{name} is incomplete (the capture ends inside it); not imported")
             self.counts[("unsupported", name)] += 1
             return
-        if not self.selected(call):
+        # a readback ends a frame in a capture known to have no frame ends (see result())
+        readback_end = bool(self.readback_frames) and name == "glReadPixels" and self.drawn
+        ends_frame = group == "frame" or readback_end
+        if not self.selected(call, ends_frame):
             self.counts[("skipped", name)] += 1
-            if name in FRAME_END_NAMES:
+            if ends_frame:
                 self.frame += 1
+                self.drawn = False
+            elif name in _DRAW_NAMES and name != "glBegin":
+                self.drawn = True
             return
         self.counts[(group, name)] += 1
-        if group == "frame":
-            self.out.append(f"SwapBuffers(); // #{call.no}")
+        if ends_frame:
+            self.out.append(f"SwapBuffers(); // #{call.no}" if group == "frame" else
+                            f"SwapBuffers(); // #{call.no} glReadPixels (a readback ends a frame)")
             self.frame_calls.append(call.no)
             self.frame += 1
             self.drawn = False
             return
         if name in _DRAW_NAMES and name != "glBegin":
             self.drawn = True
-        if name == "glReadPixels" and self.drawn:
+        if name == "glReadPixels" and self.drawn and self.readback_frames is None:
             self.readbacks.append((len(self.out), call.no))
             self.drawn = False
         if group in ("window", "query"):
@@ -605,6 +615,11 @@ def import_payload(payload: bytes, side_name: str, *, calls=None, frames=None,
     ``strict``, for the first unsupported call)."""
     parser = parse(payload)
     imp = Importer(side_name, calls=calls, frames=frames, strict=strict)
+    if frames is not None or calls is not None:
+        # selecting by frame needs to know up front what ends a frame; a program that never
+        # swaps ends them at its readbacks, which only the whole stream tells (a second
+        # parse, for selections only)
+        imp.readback_frames = not any(c.name in FRAME_END_NAMES for c in parse(payload))
     n = 0
     for call in parser:
         n += 1
