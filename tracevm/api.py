@@ -40,6 +40,13 @@ class Trace:
 
     program: ast.Program
     name: str
+    #: in-memory .npz contents by the name a trace's tvLoadArray uses (an apitrace capture
+    #: imported without writing its side file)
+    arrays: dict = field(default_factory=dict)
+    #: the import's result (report and warnings) when the trace came from a capture
+    capture: object = None
+    #: apitrace's call numbers by source line (a capture run directly), or None
+    call_numbers: Optional[dict] = None
 
     @property
     def api(self) -> Optional[str]:
@@ -69,9 +76,28 @@ def loads(text: str, name: str = "<string>", base_dir: Optional[Union[str, Path]
 
 
 def load(path: Union[str, Path]) -> Trace:
-    """Parse a trace file."""
+    """Parse a trace file -- or import an apitrace capture, recognised by its magic bytes
+    (in memory: its arrays ride on the Trace)."""
     p = Path(path)
+    from .capture.container import is_capture
+    if is_capture(p):
+        return load_capture(p)
     return Trace(parse_file(p), str(p))
+
+
+def load_capture(path: Union[str, Path], *, calls=None, frames=None, strict: bool = False) -> Trace:
+    """Import an apitrace capture into a Trace without writing files. A malformed capture
+    (or, with ``strict``, an unsupported call) raises TraceError naming the byte offset and
+    the call number."""
+    from .capture.importer import import_file
+    p = Path(path)
+    res = import_file(p, calls=calls, frames=frames, strict=strict)
+    side = p.stem + ".npz"
+    trace = loads(res.text, name=str(p) + ".tvtrace", base_dir=p.parent)
+    trace.arrays = {side: res.arrays}
+    trace.capture = res
+    trace.call_numbers = res.call_lines
+    return trace
 
 
 def check(trace: Trace) -> list:
@@ -84,6 +110,9 @@ def check_file(path: Union[str, Path], max_size: Optional[int] = None) -> list:
     """:func:`check` of a trace file, read statement by statement (:mod:`tracevm.stream`);
     syntax errors (and a file over ``max_size`` bytes, default Limits().max_trace_size)
     raise :class:`TraceError`."""
+    from .capture.container import is_capture
+    if is_capture(path):
+        return check(load_capture(path))
     from .stream import check_path
     return check_path(path, Limits().max_trace_size if max_size is None else max_size)[0]
 
@@ -136,6 +165,10 @@ def run(trace: Union[Trace, str, Path], *, size: Optional[tuple] = None, backend
     if precision not in (None, "float32", "unorm8"):
         raise error(f"unknown precision '{precision}' (use float32 or unorm8)")
     if not isinstance(trace, Trace):
+        from .capture.container import is_capture
+        if is_capture(trace):
+            trace = load_capture(trace, strict=strict)
+    if not isinstance(trace, Trace):
         from .stream import Restart, run_stream
         try:
             return run_stream(Path(trace), _Session, opts)
@@ -146,6 +179,8 @@ def run(trace: Union[Trace, str, Path], *, size: Optional[tuple] = None, backend
     if errors:
         raise TraceError(errors)
     session = _Session(api, opts)
+    session.device.call_numbers = trace.call_numbers
+    session.host.array_files.update(trace.arrays)
     try:
         session.interp.load_functions(trace.program.items)
         session.execute(trace.program.items)
@@ -202,6 +237,7 @@ class _Session:
         device.size_locked = size is not None
         self.device = device
         host = Host(device, limits)
+        self.host = host
         host_names = set(HOST_FUNCTIONS)
         api_names = set(registry.FUNCTIONS) - host_names
         d3dx_names = set(d3d_spec.D3DX_FUNCTIONS)
@@ -261,7 +297,7 @@ class _Session:
     def result(self) -> RunResult:
         dev, be = self.device, self.backend
         return RunResult(frames=list(dev.frames), image=self._image, warnings=list(dev.warnings),
-                         draw_count=dev.draw_count, call_count=dev.call_no,
+                         draw_count=dev.draw_count, call_count=dev.calls_executed,
                          renderer=getattr(be, "renderer", be.name), api=self.api)
 
 
