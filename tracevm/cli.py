@@ -231,6 +231,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_tool(sub, "explain", "explain", "explain", "the combiner program at a draw as equations and a picture")
     _add_tool(sub, "test", "test", "golden", "run traces against their golden expectations")
     _add_tool(sub, "compare", "compare", "compare", "render with two backends and compare")
+    _add_tool(sub, "serve", "serve", "serve", "the browser workbench over a folder of traces")
     return p
 
 

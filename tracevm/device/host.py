@@ -149,7 +149,11 @@ class Host:
         if not isinstance(p, str):
             raise self.fail("a file path must be a string")
         base = Path(self.node.span.file).parent
-        return (base / p) if not Path(p).is_absolute() else Path(p)
+        full = (base / p) if not Path(p).is_absolute() else Path(p)
+        from .. import confine
+        if confine.outside(full):
+            raise self.fail(f"cannot read '{p}': outside the served folder")
+        return full
 
     def _int(self, v, what="argument") -> int:
         v = deref(v)

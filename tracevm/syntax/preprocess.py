@@ -256,6 +256,9 @@ def open_include(ctx: IncludeContext, including: Source, rel: str, span: Span) -
     except (OSError, ValueError, RuntimeError) as exc:
         raise error(f"cannot open include file '{rel}': {exc}", span) from None
     display = include_display_name(including, rel)
+    from .. import confine
+    if confine.outside(resolved):
+        raise error(f"cannot open include file '{rel}': outside the served folder", span)
     if resolved in ctx.chain:
         first = ctx.chain.index(resolved)
         loop = " -> ".join(ctx.chain_names[first:] + [display])
