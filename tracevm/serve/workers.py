@@ -79,7 +79,7 @@ class WorkerPool:
         self.root = os.path.realpath(root)
         self.limits = limits or WorkerLimits()
         self.ctx = multiprocessing.get_context("forkserver")
-        self.ctx.set_forkserver_preload(["numpy", "tracevm.api", "tracevm.serve.jobs"])
+        self.ctx.set_forkserver_preload(["tracevm.serve.preload"])
         self.slots: Optional[asyncio.Semaphore] = None   # made in the event loop, on first use
         self._nslots = slots
         self._latest: dict = {}      # channel -> sequence number of its newest job
