@@ -66,6 +66,7 @@ def cmd_serve(args: argparse.Namespace) -> int:
         print(f"tracevm serve: error: cannot listen on {args.host}:{args.port}: {e.strerror}",
               file=sys.stderr)
         return 1
+    sock.listen(128)   # connections wait in the backlog while the workers warm up
     port = sock.getsockname()[1]
     shown = f"[{args.host}]" if family == socket.AF_INET6 else args.host
     print(f"tracevm serve: {os.path.realpath(args.path)} at http://{shown}:{port}/ "

@@ -9,7 +9,7 @@ const CHECK_DELAY = 150, RENDER_DELAY = 350;                // ms after the last
 const S = {
   info: null, path: null, saved: "", text: "", marks: [], render: null, frame: null,
   drawPos: null, probe: null, tab: "history", timers: {}, ctl: {}, seq: {}, texels: new Map(),
-  pictureData: null,
+  pictureData: null, renders: 0,   // renders: how many have been shown (the tests wait on it)
 };
 
 // ------------------------------------------------------------------ server calls
@@ -19,6 +19,7 @@ const S = {
 async function call(kind, method, url, body) {
   if (S.ctl[kind]) S.ctl[kind].abort();
   const ctl = new AbortController();
+  ctl.pending = true;
   S.ctl[kind] = ctl;
   const seq = (S.seq[kind] = (S.seq[kind] || 0) + 1);
   const opts = {method, signal: ctl.signal, headers: {}};
@@ -26,15 +27,16 @@ async function call(kind, method, url, body) {
     opts.headers["Content-Type"] = "application/json";
     opts.body = JSON.stringify(Object.assign({channel: CHANNEL}, body));
   }
-  let resp;
+  let resp, data;
   try {
     resp = await fetch(url, opts);
+    try { data = await resp.json(); } catch (e) { data = {error: `bad answer (${resp.status})`}; }
   } catch (e) {
     if (e.name === "AbortError") return null;
     return {status: 0, data: {error: `the server does not answer (${e.message})`}};
+  } finally {
+    ctl.pending = false;
   }
-  let data;
-  try { data = await resp.json(); } catch (e) { data = {error: `bad answer (${resp.status})`}; }
   if (seq !== S.seq[kind]) return null;               // a newer request of this kind exists
   if (resp.status === 409) return null;               // superseded on the server
   return {status: resp.status, data};
@@ -216,7 +218,8 @@ async function runCheck() {
 async function runRender() {
   setStatus("rendering…", "busy");
   const t0 = performance.now();
-  const r = await call("render", "POST", "/api/render", {path: S.path, text: S.text, frame: S.frame});
+  const sent = S.text;
+  const r = await call("render", "POST", "/api/render", {path: S.path, text: sent, frame: S.frame});
   if (!r) return;
   const ms = Math.round(performance.now() - t0);
   const res = r.data;
@@ -243,6 +246,7 @@ async function runRender() {
   paintEditor();
   showDiagnostics(diags);
   const prev = S.render;
+  res.sourceText = sent;
   S.render = res;
   S.texels.clear();
   setStale(false);
@@ -250,6 +254,7 @@ async function runRender() {
   S.drawPos = atEnd ? res.draws.length : Math.min(S.drawPos, res.draws.length);
   fillFrameControls();
   showDraw();
+  S.renders++;
   setStatus(`rendered in ${ms} ms · ${res.frames} frame(s) · ${res.draw_count} draw(s) · ${res.calls} calls · ${res.renderer}`);
   if (S.probe) runProbe(S.probe.x, S.probe.y);
   if (S.tab === "golden") loadGolden();
@@ -292,7 +297,7 @@ function showDraw() {
   const n = res.draws.length;
   let img = "frame", label;
   if (S.drawPos >= n) {
-    label = n ? `frame ${res.frame === null ? "end" : res.frame} (all ${n} draw(s))` : "no draws";
+    label = n ? `whole frame · ${n} draw${n > 1 ? "s" : ""}` : "no draws";
   } else {
     const d = res.draws[S.drawPos];
     label = `after draw ${S.drawPos + 1}/${n}: call ${d.call} ${d.name} (line ${d.line})`;
