@@ -76,6 +76,8 @@ def test_installed_package_is_not_the_work_tree(installed, tmp_path):
     where = Path(r.stdout.strip())
     assert REPO not in where.parents and where != REPO / "tracevm"
     assert (where / "grammars" / "trace.lark").is_file(), "the grammar is not installed"
+    for name in ("index.html", "app.js", "highlight.js", "style.css"):   # the workbench page
+        assert (where / "serve" / "static" / name).is_file(), f"serve/static/{name} is not installed"
 
 
 def test_installed_console_script_checks_and_runs(installed, tmp_path):

@@ -5,6 +5,7 @@ from __future__ import annotations
 import io
 import json
 import os
+import sys
 import threading
 import time
 from pathlib import Path
@@ -339,3 +340,24 @@ def test_compare_with_mesa(client):
     gl = png(client.get(f"/api/result/{doc['result']}/image/gl.png"))
     want = tv.run(tv.loads(QUAD)).image
     assert np.abs(gl.astype(int) - want.astype(int)).max() <= 2
+
+
+def test_expectations_file_symlinked_outside_is_not_read(client, folder):
+    outside = folder.parent / "outside" / "expectations.toml"
+    outside.write_text('["quad.trace"]\nframe.last = { mode = "exact" }\n')
+    (folder / "expectations.toml").symlink_to(outside)
+    doc = post(client, "/api/expectations", {"path": "quad.trace", "text": QUAD}).json()
+    assert not doc["ok"] and "outside the served folder" in doc["message"]
+    r = post(client, "/api/accept", {"path": "quad.trace", "key": "frame.last", "confirm": True})
+    assert r.status_code == 422 and outside.read_text().endswith('"exact" }\n')
+
+
+def test_serve_command_line(tmp_path, monkeypatch, capsys):
+    from tracevm import cli
+
+    assert cli.main(["serve", str(tmp_path / "nope")]) == 1
+    assert "no such folder" in capsys.readouterr().err
+    monkeypatch.setitem(sys.modules, "uvicorn", None)      # the extra not installed
+    assert cli.main(["serve", str(tmp_path)]) == 1
+    err = capsys.readouterr().err
+    assert 'pip install "tracevm[serve]"' in err and "Traceback" not in err

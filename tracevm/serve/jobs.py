@@ -259,10 +259,18 @@ def _entries(path: str):
     from ..tools.golden import Expectations
 
     folder, name = os.path.split(path)
+    if not _inside_root(os.path.join(folder or ".", golden_name())):
+        raise OSError(f"{os.path.join(folder, golden_name())} leads outside the served folder")
     ex = Expectations.load(folder or ".")
     if not ex.has(name):
         return ex, name, None
     return ex, name, ex.entries(name)
+
+
+def golden_name() -> str:
+    from ..tools.golden import EXPECTATIONS_NAME
+
+    return EXPECTATIONS_NAME
 
 
 def _inside_root(p: str) -> bool:
