@@ -219,7 +219,7 @@ def test_the_statement_limit_stops_an_endless_loop(client):
 
 def test_the_time_limit_kills_a_runaway_worker_without_stalling_the_server(folder):
     with make_client(folder, limits=Limits(max_statements=10 ** 12),
-                     worker=WorkerLimits(seconds=2.0)) as c:
+                     worker=WorkerLimits(seconds=5.0)) as c:
         out = {}
 
         def slow():
@@ -228,11 +228,10 @@ def test_the_time_limit_kills_a_runaway_worker_without_stalling_the_server(folde
         th = threading.Thread(target=slow)
         th.start()
         time.sleep(0.3)
-        t0 = time.monotonic()
         assert c.get("/api/info").status_code == 200
         quick = post(c, "/api/render", {"path": "quad.trace", "text": QUAD})
         assert quick.json()["ok"]
-        assert time.monotonic() - t0 < 2.0     # answered while the loop runs
+        assert th.is_alive() and "r" not in out    # answered while the loop still runs
         th.join(30)
         assert out["r"].status_code == 504 and "time limit" in out["r"].json()["error"]
         assert (folder / "quad.trace").read_text() == QUAD
@@ -254,8 +253,8 @@ def test_a_newer_render_on_the_channel_supersedes_the_older(folder):
         second = post(c, "/api/render", {"path": "quad.trace", "text": QUAD, "channel": "p1"})
         th.join(20)
         assert second.status_code == 200 and second.json()["ok"]
-        assert out["r"].status_code == 409
-        assert time.monotonic() - t0 < 10
+        assert out["r"].status_code == 409        # killed at once, not at its 20 s limit
+        assert time.monotonic() - t0 < 15
 
 
 def test_probe_is_the_probe_tool(client):

@@ -99,6 +99,7 @@ class _Recorder:
             self.states.draws += 1
             return
         n_before = len(self.states.snapshots)
+        self.states.frame = self.frame
         self.states.on_draw(call_no, draw, device)
         snap = self.states.snapshots[n_before] if len(self.states.snapshots) > n_before else None
         del self.states.snapshots[:]   # only the one just taken is needed
@@ -126,11 +127,11 @@ class _Recorder:
             if self.wanted == frame_no:
                 self.kept = self.cur
             elif self.wanted is None:
+                # keep the frame just finished until a later one replaces it: at most two
+                # frames of captures are held, within MAX_CAPTURE_BYTES
                 self.last_done = self.cur
                 self.bytes = sum(h["image"].nbytes for h in self.cur if h["image"] is not None)
             self.cur = []
-        if self.wanted is None:
-            self.bytes = sum(h["image"].nbytes for h in self.last_done if h["image"] is not None)
         self.frame = frame_no + 1
 
     def result(self, presented: int) -> list:

@@ -12,7 +12,8 @@ def add_serve_arguments(parser: argparse.ArgumentParser) -> None:
     from ..cli import add_limit_arguments
 
     parser.add_argument("path", nargs="?", default=".", metavar="PATH",
-                        help="the folder whose traces the page lists, edits and saves (default .)")
+                        help="the folder whose traces the page lists, edits and saves (default .); "
+                             "a .trace file serves its folder and opens that file")
     parser.add_argument("--port", type=int, default=8000, metavar="N",
                         help="TCP port (default 8000; 0 picks a free one)")
     parser.add_argument("--host", default="127.0.0.1",
@@ -44,7 +45,11 @@ def cmd_serve(args: argparse.Namespace) -> int:
     from ..serve.app import ServeOptions, create_app
     from ..serve.workers import WorkerLimits
 
-    if not os.path.isdir(args.path):
+    root, first = args.path, ""
+    if os.path.isfile(args.path) and args.path.endswith(".trace"):
+        # a trace file: serve its folder and open that file first
+        root, first = os.path.dirname(os.path.abspath(args.path)), os.path.basename(args.path)
+    elif not os.path.isdir(args.path):
         print(f"tracevm serve: error: {args.path}: no such folder", file=sys.stderr)
         return 1
     if not 0 <= args.port <= 65535 or args.workers < 1 or args.timeout <= 0:
@@ -54,7 +59,7 @@ def cmd_serve(args: argparse.Namespace) -> int:
     hosts = ("127.0.0.1", "localhost", "::1")
     if args.host not in hosts:
         hosts = hosts + (args.host,) if args.host not in ("0.0.0.0", "::") else ("*",)
-    opts = ServeOptions(root=args.path, limits=limits_from(args),
+    opts = ServeOptions(root=root, limits=limits_from(args),
                         worker=WorkerLimits(seconds=args.timeout, memory=args.memory * 1024 ** 2),
                         slots=args.workers, max_body=args.max_request, hosts=hosts)
     family = socket.AF_INET6 if ":" in args.host else socket.AF_INET
@@ -69,8 +74,10 @@ def cmd_serve(args: argparse.Namespace) -> int:
     sock.listen(128)   # connections wait in the backlog while the workers warm up
     port = sock.getsockname()[1]
     shown = f"[{args.host}]" if family == socket.AF_INET6 else args.host
-    print(f"tracevm serve: {os.path.realpath(args.path)} at http://{shown}:{port}/ "
-          f"(Ctrl-C stops)", flush=True)
+    from urllib.parse import quote
+
+    print(f"tracevm serve: {os.path.realpath(root)} at http://{shown}:{port}/"
+          f"{'#' + quote(first) if first else ''} (Ctrl-C stops)", flush=True)
     config = uvicorn.Config(create_app(opts), log_level="warning", lifespan="on",
                             limit_concurrency=64, timeout_keep_alive=5)
     server = uvicorn.Server(config)

@@ -425,7 +425,20 @@ function showTextures(d) {
     const t = res.textures[u.texture];
     const div = document.createElement("div");
     div.className = "tex";
-    div.innerHTML = `<h4>unit ${u.unit}: ${TraceHighlight.escapeHtml(t.name)} · ${TraceHighlight.escapeHtml(t.describe)} · ${u.filter} · ${u.address}</h4>`;
+    const esc = TraceHighlight.escapeHtml;
+    div.innerHTML = `<h4>unit ${u.unit}: ${esc(t.name)} · ${esc(t.describe)} · ${esc(u.filter)} · ${esc(u.address)}</h4>`;
+    const depth0 = t.levels[0].depth;
+    let slice = 0;
+    if (depth0 > 1) {   // a 3D texture: one slice at a time
+      const lab = document.createElement("label");
+      lab.className = "muted";
+      lab.innerHTML = `slice r <input type="number" min="0" max="${depth0 - 1}" value="0" class="slice"> of ${depth0}`;
+      div.appendChild(lab);
+      lab.querySelector("input").oninput = (ev) => {
+        slice = Math.max(0, Math.min(depth0 - 1, parseInt(ev.target.value, 10) || 0));
+        paint();
+      };
+    }
     const levels = document.createElement("div");
     levels.className = "levels";
     const w0 = t.levels[0].width;
@@ -433,43 +446,50 @@ function showTextures(d) {
     const readout = document.createElement("div");
     readout.className = "texel";
     readout.textContent = "hover a level for its texel values";
+    const imgs = [];
     for (const lv of t.levels) {
       const fig = document.createElement("div");
       fig.className = "level";
       const im = document.createElement("img");
-      im.src = `/api/result/${res.result}/texture/${u.texture}/${lv.level}.png`;
       im.style.width = `${Math.max(4, lv.width * scale)}px`;
       im.style.height = `${Math.max(4, lv.height * scale)}px`;
-      im.onmousemove = (ev) => texelHover(ev, im, res.result, u.texture, lv, t, readout);
+      const z = () => Math.floor(slice * lv.depth / depth0);
+      im.onmousemove = (ev) => texelHover(ev, im, res.result, u.texture, lv, z(), t, readout);
+      imgs.push([im, lv, z]);
       fig.appendChild(im);
-      fig.appendChild(document.createTextNode(`level ${lv.level}: ${lv.width}x${lv.height}${lv.depth > 1 ? "x" + lv.depth + " (slice 0)" : ""}`));
+      fig.appendChild(document.createTextNode(`level ${lv.level}: ${lv.width}x${lv.height}${lv.depth > 1 ? "x" + lv.depth : ""}`));
       levels.appendChild(fig);
     }
+    const paint = () => {
+      for (const [im, lv, z] of imgs) im.src = `/api/result/${res.result}/texture/${u.texture}/${lv.level}.png?slice=${z()}`;
+    };
+    paint();
     div.appendChild(levels);
     div.appendChild(readout);
     box.appendChild(div);
   }
 }
 
-async function texels(rid, tid, level) {
-  const key = `${rid}/${tid}/${level}`;
+async function texels(rid, tid, level, z) {
+  const key = `${rid}/${tid}/${level}/${z}`;
   if (!S.texels.has(key)) {
-    S.texels.set(key, fetch(`/api/result/${rid}/texels/${tid}/${level}`).then((r) => r.ok ? r.arrayBuffer() : null)
+    S.texels.set(key, fetch(`/api/result/${rid}/texels/${tid}/${level}?slice=${z}`).then((r) => r.ok ? r.arrayBuffer() : null)
       .then((b) => b && new Float32Array(b)));
   }
   return S.texels.get(key);
 }
 
-async function texelHover(ev, im, rid, tid, lv, t, readout) {
+async function texelHover(ev, im, rid, tid, lv, z, t, readout) {
   const r = im.getBoundingClientRect();
   const s = Math.min(lv.width - 1, Math.floor((ev.clientX - r.left) / r.width * lv.width));
   const tt = Math.min(lv.height - 1, Math.floor((ev.clientY - r.top) / r.height * lv.height));
-  const data = await texels(rid, tid, lv.level);
+  const data = await texels(rid, tid, lv.level, z);
   if (!data) return;
   const i = (tt * lv.width + s) * 4;
   const v = [data[i], data[i + 1], data[i + 2], data[i + 3]];
   const ints = t.signed ? "" : ` = (${v.map((c) => Math.round(Math.min(Math.max(c, 0), 1) * 255)).join(", ")})`;
-  readout.textContent = `level ${lv.level} texel (${s}, ${tt}) = (${v.map((c) => c.toFixed(4)).join(", ")})${ints}`;
+  const where = lv.depth > 1 ? `(${s}, ${tt}, ${z})` : `(${s}, ${tt})`;
+  readout.textContent = `level ${lv.level} texel ${where} = (${v.map((c) => c.toFixed(4)).join(", ")})${ints}`;
 }
 
 // ------------------------------------------------------------------ golden expectations
