@@ -360,3 +360,16 @@ def test_serve_command_line(tmp_path, monkeypatch, capsys):
     assert cli.main(["serve", str(tmp_path)]) == 1
     err = capsys.readouterr().err
     assert 'pip install "tracevm[serve]"' in err and "Traceback" not in err
+
+
+def test_the_memory_limit_stops_a_huge_allocation(folder):
+    # an 8192x8192 target (allowed by the size limit here) needs more than the 700 MiB
+    with make_client(folder, limits=Limits(max_target_size=8192),
+                     worker=WorkerLimits(seconds=20, memory=700 * 1024 ** 2)) as c:
+        text = QUAD.replace("tvRenderTarget(32, 16);", "tvRenderTarget(8192, 8192);")
+        r = post(c, "/api/render", {"path": "quad.trace", "text": text})
+        assert r.status_code in (200, 500), r.text
+        doc = r.json()
+        msg = doc.get("error") or " ".join(d["message"] for d in doc.get("diagnostics", [])) + doc.get("message", "")
+        assert not doc.get("ok") and "memory" in msg, doc
+        assert post(c, "/api/render", {"path": "quad.trace", "text": QUAD}).json()["ok"]

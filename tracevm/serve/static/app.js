@@ -130,10 +130,14 @@ function updateDirty() {
 
 // ------------------------------------------------------------------ the editor
 
+const PLAIN_OVER = 1 << 20;      // characters: larger texts are shown without highlighting
+const GUTTER_MAX = 200000;       // line numbers drawn at most
+
 function paintEditor() {
   const text = S.text;
-  $("highlight").innerHTML = TraceHighlight.render(text, S.marks);
-  const n = text.split("\n").length;
+  $("highlight").innerHTML = text.length > PLAIN_OVER ? TraceHighlight.escapeHtml(text)
+    : TraceHighlight.render(text, S.marks);
+  const n = Math.min(GUTTER_MAX, text.split("\n").length);
   const errs = new Map();
   for (const m of S.marks) if (!errs.has(m.line) || m.severity === "error") errs.set(m.line, m.severity);
   const g = [];
@@ -184,8 +188,22 @@ function showDiagnostics(diags) {
     div.className = "d " + d.severity;
     const where = d.line ? `${d.file || S.path}:${d.line}:${d.col}: ` : "";
     div.innerHTML = `${TraceHighlight.escapeHtml(where)}<span class="sev">${d.severity}</span>: ${TraceHighlight.escapeHtml(d.message)}`;
-    if (d.line && d.file === S.path) div.onclick = () => goTo(d.line, d.col);
+    if (d.line && d.file === S.path) {
+      div.dataset.line = String(d.line);
+      div.onclick = () => goTo(d.line, d.col);
+    }
     box.appendChild(div);
+  }
+  markCaretLine();
+}
+
+// The diagnostics of the caret's line are picked out in the list (the marks themselves sit
+// under the textarea, where no tooltip can reach them).
+function markCaretLine() {
+  const ta = $("code");
+  const line = S.text.slice(0, ta.selectionStart).split("\n").length;
+  for (const div of document.querySelectorAll("#diagnostics .d")) {
+    div.classList.toggle("here", Number(div.dataset.line) === line);
   }
 }
 
@@ -619,6 +637,7 @@ async function start() {
   const ta = $("code");
   ta.addEventListener("input", () => onText(false));
   ta.addEventListener("scroll", syncScroll);
+  for (const ev of ["keyup", "click"]) ta.addEventListener(ev, markCaretLine);
   ta.addEventListener("keydown", (ev) => {
     if (ev.key === "Tab" && !ev.ctrlKey && !ev.metaKey) {
       ev.preventDefault();
