@@ -126,6 +126,8 @@ class WorkerPool:
         self.started += 1
         if channel is not None:
             self._running[channel] = proc
+            if self._latest.get(channel) != seq:   # superseded while it was starting
+                proc.kill()
         t0 = time.monotonic()
         try:
             try:

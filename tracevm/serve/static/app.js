@@ -540,13 +540,17 @@ function goldenEntry(res, e, i) {
   const img = (k) => `/api/result/${res.result}/image/${k}${i}.png`;
   if (e.images && e.images.includes("expected")) {
     const wrap = document.createElement("div");
-    wrap.innerHTML = `<div class="swipe"><img class="base" src="${img("expected")}" alt="expected"><img class="top" src="${img("obtained")}" alt="obtained"></div>`
+    wrap.innerHTML = `<div class="swipe"><img class="base" src="${img("expected")}" alt="expected"><img class="top" src="${img("obtained")}" alt="obtained"><div class="divider"></div></div>`
       + `<div class="swipe-labels"><span>◀ expected</span><span>obtained ▶</span></div>`
       + `<input type="range" class="swipe-slider" min="0" max="100" value="50" aria-label="expected / obtained">`
       + `<div class="muted">difference</div><img class="diff" src="${img("diff")}" alt="difference">`;
     const top = wrap.querySelector("img.top");
     const slider = wrap.querySelector(".swipe-slider");
-    const apply = () => { top.style.clipPath = `inset(0 0 0 ${slider.value}%)`; };
+    const divider = wrap.querySelector(".divider");
+    const apply = () => {
+      top.style.clipPath = `inset(0 0 0 ${slider.value}%)`;
+      divider.style.left = `${slider.value}%`;
+    };
     slider.oninput = apply;
     apply();
     for (const im of wrap.querySelectorAll("img")) im.style.width = "240px";
@@ -562,7 +566,7 @@ function goldenEntry(res, e, i) {
     b.className = "accept primary";
     b.textContent = "Accept as golden";
     b.title = "record the saved trace's render as this entry's golden image (tracevm test --update)";
-    b.onclick = () => acceptGolden(e.key);
+    b.onclick = () => acceptGolden(e.key, e.mode, e.golden);
     const p = document.createElement("div");
     p.style.marginTop = "6px";
     p.appendChild(b);
@@ -581,10 +585,10 @@ function confirmDialog(text) {
   });
 }
 
-async function acceptGolden(key) {
+async function acceptGolden(key, mode, golden) {
   if (S.text !== S.saved) { setStatus("save first: the golden is rendered from the saved file", "bad"); return; }
   const ok = await confirmDialog(`Record the current render of ${S.path} as the golden image of ${key}? `
-    + "This rewrites the golden PNG (and its sha256 in expectations.toml).");
+    + `This rewrites ${golden}` + (mode === "exact" ? " and the entry's sha256 in expectations.toml." : "."));
   if (!ok) return;
   setStatus("recording the golden…", "busy");
   const r = await call("accept", "POST", "/api/accept", {path: S.path, key, confirm: true});
