@@ -360,33 +360,34 @@ def accept(path: str, key: str, limits=None, **_) -> dict:
 
 def compare(path: str, text: str, frame: Optional[int] = None, size=None, limits=None,
             tolerance: int = 2, **_) -> dict:
-    """Render with numpy and gl (``tracevm compare``'s two backends) and return both
-    pictures of the selected frame, the difference image and the report."""
+    """Render with numpy and gl as ``tracevm compare`` does (the numpy side records which
+    pixels lines and points wrote, judged apart) and return the whole trace's report with
+    both pictures of the selected frame and that frame's difference image."""
     from ..backends.gl_backend import gl_available
-    from ..tools.compare import compare_images, format_report
+    from ..tools.compare import (DEFAULT_ALLOW_SHARE, LineCoverageBackend, compare_images,
+                                 compare_results, format_report)
 
     ok, why = gl_available("auto")
     if not ok:
         return {"ok": False, "available": False, "message": f"the gl backend is not available: {why}"}
     try:
         tr = _trace(path, text)
-        runs = [api.run(tr, size=tuple(size) if size else None, backend=b, limits=_limits(limits))
-                for b in ("numpy", "gl")]
+        cover = LineCoverageBackend()
+        kw = dict(size=tuple(size) if size else None, limits=_limits(limits))
+        runs = [api.run(tr, backend=cover, **kw), api.run(tr, backend="gl", **kw)]
     except TraceError as e:
         return dict(_errors(e), available=True)
-    imgs = []
-    for r in runs:
-        frames = list(r.frames) or [r.image]
-        f = frame if frame is not None and 0 <= frame < len(frames) else len(frames) - 1
-        imgs.append(np.asarray(frames[f], dtype=np.uint8))
-    if imgs[0].shape != imgs[1].shape:
-        return {"ok": False, "available": True, "message": f"sizes differ: {imgs[0].shape} vs {imgs[1].shape}"}
-    rep = compare_images(imgs[0], imgs[1], tolerance)
-    rep.names = ("numpy", "gl")
-    rep.renderers = tuple(str(r.renderer) for r in runs)
-    return {"ok": True, "available": True, "passed": rep.passed, "report": format_report(rep),
-            "renderer": str(runs[1].renderer),
-            "images": {"numpy": imgs[0], "gl": imgs[1], "diff": rep.diff}}
+    whole = compare_results(runs[0], runs[1], tolerance, names=("numpy", "gl"), coverage=cover)
+    fa = list(runs[0].frames) or [runs[0].image]
+    fb = list(runs[1].frames) or [runs[1].image]
+    f = frame if frame is not None and 0 <= frame < min(len(fa), len(fb)) else min(len(fa), len(fb)) - 1
+    a, b = np.asarray(fa[f], dtype=np.uint8), np.asarray(fb[f], dtype=np.uint8)
+    if a.shape != b.shape:
+        return {"ok": False, "available": True, "message": f"sizes differ: {a.shape} vs {b.shape}"}
+    rep = compare_images(a, b, tolerance, allow=DEFAULT_ALLOW_SHARE, lines=cover.mask_of(fa[f]))
+    return {"ok": True, "available": True, "passed": whole.passed, "frame_passed": rep.frame_passed,
+            "report": format_report(whole), "renderer": str(runs[1].renderer), "frame": f,
+            "images": {"numpy": a, "gl": b, "diff": rep.diff}}
 
 
 JOBS = {"check": check, "render": render, "probe": probe, "expectations": expectations,
