@@ -620,7 +620,7 @@ async function loadMesa() {
   box.innerHTML = `<div class="compare-row">`
     + `<figure><img src="${img("numpy")}" alt="numpy"><figcaption>numpy (reference)</figcaption></figure>`
     + `<figure><img src="${img("gl")}" alt="gl"><figcaption>gl: ${TraceHighlight.escapeHtml(res.renderer)}</figcaption></figure>`
-    + `<figure><img src="${img("diff")}" alt="difference"><figcaption>difference (blue within, red over the tolerance)</figcaption></figure>`
+    + `<figure><img src="${img("diff")}" alt="difference"><figcaption>difference: blue within the tolerance, red over it, yellow on lines and points</figcaption></figure>`
     + `</div><pre class="mono">${TraceHighlight.escapeHtml(res.report)}</pre>`;
 }
 
