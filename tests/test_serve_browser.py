@@ -68,13 +68,18 @@ def served(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def browser():
-    with sync_api.sync_playwright() as p:
-        try:
-            b = p.chromium.launch(executable_path=CHROMIUM, args=["--no-sandbox"])
-        except Exception as e:   # a broken or unlaunchable browser: skip, saying why
-            pytest.skip(f"Chromium at {CHROMIUM} does not start: {e}")
-        yield b
-        b.close()
+    try:
+        pw = sync_api.sync_playwright().start()
+    except Exception as e:   # e.g. Playwright's driver cannot run here
+        pytest.skip(f"Playwright does not start: {e}")
+    try:
+        b = pw.chromium.launch(executable_path=CHROMIUM, args=["--no-sandbox"])
+    except Exception as e:   # a broken or unlaunchable browser: skip, saying why
+        pw.stop()
+        pytest.skip(f"Chromium at {CHROMIUM} does not start: {e}")
+    yield b
+    b.close()
+    pw.stop()
 
 
 @pytest.fixture()
