@@ -49,7 +49,8 @@ def served(tmp_path_factory):
         '# golden entries for the browser test\n'
         '["accept.trace"]\nframe.last = { mode = "exact", sha256 = "%s" }\n' % ("0" * 64))
     log = open(root.parent / "serve.log", "w+")
-    proc = subprocess.Popen([sys.executable, "-m", "tracevm", "serve", str(root), "--port", "0"],
+    proc = subprocess.Popen([sys.executable, "-m", "tracevm", "serve", str(root), "--port", "0",
+                             "--max-statements", "300000"],
                             stdout=subprocess.PIPE, stderr=log, text=True)
     line = proc.stdout.readline()
     m = re.search(r"http://127\.0\.0\.1:(\d+)/", line)
@@ -228,6 +229,23 @@ def test_scrub_draws_state_combiner_textures(page, served):
     v = tex.levels[0][:, 0, t, s]
     want = f"texel ({s}, {t}) = (" + ", ".join(f"{x:.4f}" for x in v) + ")"
     assert want in page.inner_text("#textures .texel")
+
+
+def test_an_endless_loop_is_marked_and_the_page_recovers(page, served):
+    root, url = served
+    open_trace(page, url, "emboss_2d.trace")
+    good = page.input_value("#code")
+    page.fill("#code", good + "\nint spin = 0;\nwhile (1) { spin = spin + 1; }\n")
+    page.wait_for_function("$('diagnostics').textContent.includes('statement limit of 300,000')")
+    mark = page.wait_for_selector("#highlight .diag.error")
+    assert mark.inner_text() == "while"                 # marked at the loop
+    assert page.inner_text("#gutter .err") == str(good.count("\n") + 3)
+    assert page.is_visible("#stale")
+    n = renders(page)
+    page.fill("#code", good)
+    wait_render_after(page, n)
+    assert np.array_equal(shown_image(page), tv.run(tv.load(root / "emboss_2d.trace")).image)
+    assert (root / "emboss_2d.trace").read_text() == good  # nothing written
 
 
 def test_accept_a_golden(page, served):

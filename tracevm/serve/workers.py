@@ -10,6 +10,10 @@ driver -- can only ever cost that process, never the server.
 * Jobs on one *channel* (a page's render, check, ... stream) supersede each other: when a
   newer job arrives the older one is killed (or dropped before it starts) and its caller
   gets :class:`Superseded`. At most ``slots`` jobs run at once; the rest wait in turn.
+
+Like any ``forkserver`` user, a program that embeds :func:`tracevm.serve.app.create_app`
+must guard its entry point with ``if __name__ == "__main__":`` (each worker imports the
+main module); the ``tracevm`` command and ``python -m tracevm`` do.
 """
 from __future__ import annotations
 
