@@ -26,12 +26,14 @@ from tracevm.tools import imagecmp
 
 REPO = Path(__file__).resolve().parents[1]
 
+# Corners half a pixel out, as traces/ does: D3D samples pixel centres at integers, and an
+# edge through them is a tie the drivers break differently (softpipe, docs/GL_BACKEND.md).
 QUAD = """tvRenderTarget(32, 16);
 D3DTLVERTEX quad[] = {
-    { 0.0, 0.0, 0.5, 1.0, 0xFFFF8040, 0.0, 0.0 },
-    { 32.0, 0.0, 0.5, 1.0, 0xFF4080FF, 1.0, 0.0 },
-    { 0.0, 16.0, 0.5, 1.0, 0xFF40FF80, 0.0, 1.0 },
-    { 32.0, 16.0, 0.5, 1.0, 0xFFFFFFFF, 1.0, 1.0 },
+    { -0.5, -0.5, 0.5, 1.0, 0xFFFF8040, 0.0, 0.0 },
+    { 31.5, -0.5, 0.5, 1.0, 0xFF4080FF, 1.0, 0.0 },
+    { -0.5, 15.5, 0.5, 1.0, 0xFF40FF80, 0.0, 1.0 },
+    { 31.5, 15.5, 0.5, 1.0, 0xFFFFFFFF, 1.0, 1.0 },
 };
 pd3dDevice->SetTextureStageState(0, D3DTSS_COLOROP, D3DTOP_SELECTARG2);
 pd3dDevice->DrawPrimitive(D3DPT_TRIANGLESTRIP, D3DFVF_XYZRHW | D3DFVF_DIFFUSE | D3DFVF_TEX1, quad, 4, 0);
