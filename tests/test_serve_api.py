@@ -116,6 +116,22 @@ def test_get_and_save(client, folder):
     assert not [p for p in folder.iterdir() if p.name.startswith(".")]   # no temporary left
 
 
+def test_save_over_a_file_changed_on_disk_asks_first(client, folder):
+    r = client.get("/api/file", params={"path": "quad.trace"})
+    base = r.json()["mtime"]
+    put = lambda doc: client.put("/api/file", content=json.dumps(doc),
+                                 headers={"Content-Type": "application/json"})
+    r = put({"path": "quad.trace", "text": "// mine\n", "base_mtime": base})
+    assert r.status_code == 200
+    mine = r.json()["mtime"]
+    os.utime(folder / "quad.trace", (mine + 5, mine + 5))          # someone else wrote it
+    r = put({"path": "quad.trace", "text": "// stale\n", "base_mtime": mine})
+    assert r.status_code == 412 and "changed on disk" in r.json()["error"]
+    assert (folder / "quad.trace").read_text() == "// mine\n"
+    r = put({"path": "quad.trace", "text": "// forced\n", "base_mtime": mine, "force": True})
+    assert r.status_code == 200 and (folder / "quad.trace").read_text() == "// forced\n"
+
+
 def test_save_outside_is_refused_and_nothing_is_written(client, folder):
     secret = folder.parent / "outside" / "secret.trace"
     before = secret.read_text()

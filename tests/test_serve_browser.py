@@ -290,6 +290,18 @@ def test_unsaved_edit_survives_reload_and_save_writes(page, served):
     page.reload()
     page.wait_for_function("typeof S !== 'undefined' && S.render !== null && S.path === 'draft.trace'")
     assert not page.is_visible("#restored")
+    # someone else writes the file: saving asks before overwriting
+    st = (root / "draft.trace").stat()
+    os.utime(root / "draft.trace", (st.st_mtime + 5, st.st_mtime + 5))
+    page.evaluate("(() => { const t = $('code'); t.focus(); t.setSelectionRange(0, 0); })()")
+    page.keyboard.type("// second\n")
+    page.keyboard.press("Control+s")
+    page.wait_for_selector("#confirm[open]")
+    assert "changed on disk" in page.inner_text("#confirm-text")
+    assert page.inner_text("#confirm-ok") == "Overwrite"
+    page.click("#confirm-ok")
+    page.wait_for_function("$('status').textContent.startsWith('saved')")
+    assert (root / "draft.trace").read_text().startswith("// second\n// an unsaved note\n")
 
 
 def test_mesa_tab(page, served):

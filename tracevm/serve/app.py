@@ -2,14 +2,16 @@
 
 Routes (JSON unless noted; every error is ``{"error": message}`` with a status that says
 what went wrong: 400 malformed, 403 a path outside the folder, 404 missing, 409 superseded
-by a newer request, 413 too large, 415 not JSON, 500 a worker died, 504 a time limit)::
+by a newer request, 412 a save over a file changed on disk, 413 too large, 415 not JSON,
+500 a worker died, 504 a time limit)::
 
     GET  /                              the page (static/index.html)
     GET  /static/...                    its scripts and styles (vendored, no build step)
     GET  /api/info                      folder, limits, whether the gl backend is there
     GET  /api/files                     the traces under the folder
     GET  /api/file?path=P               a trace's text
-    PUT  /api/file {path, text}         save (atomic replace)
+    PUT  /api/file {path, text[, base_mtime, force]}   save (atomic replace; 412 if the
+                                        file changed since base_mtime, unless force)
     POST /api/check {path, text}        diagnostics (parse + static check)
     POST /api/render {path, text, frame}            run: frame, draws, state, combiner, textures
     POST /api/probe {path, text, frame, x, y}       pixel history
@@ -301,6 +303,11 @@ def create_app(opts: ServeOptions) -> Starlette:
         text = _str(doc, "text")
         if not full.parent.is_dir():
             raise HTTPError(404, f"no such folder for {rel}")
+        base = doc.get("base_mtime")
+        if base is not None and doc.get("force") is not True and full.exists() \
+                and full.stat().st_mtime != base:
+            # written by someone else since the page read it: say so rather than overwrite
+            raise HTTPError(412, f"{rel} changed on disk since it was opened")
         tmp = full.with_name(f".{full.name}.tmp{os.getpid()}")
         try:
             tmp.write_text(text, encoding="utf-8", newline="")

@@ -85,7 +85,7 @@ async function openFile(path) {
   const r = await fetch("/api/file?path=" + encodeURIComponent(path));
   const data = await r.json();
   if (!r.ok) { setStatus(data.error, "bad"); return; }
-  S.path = path; S.saved = data.text; S.frame = null; S.drawPos = null; S.probe = null;
+  S.path = path; S.saved = data.text; S.mtime = data.mtime; S.frame = null; S.drawPos = null; S.probe = null;
   S.render = null; S.marks = []; S.texels.clear();
   let text = data.text;
   let restored = false;
@@ -106,14 +106,21 @@ async function openFile(path) {
   onText(true);
 }
 
-async function save() {
+async function save(force) {
   if (!S.path) return;
   setStatus("saving…", "busy");
   const text = S.text;
-  const r = await call("save", "PUT", "/api/file", {path: S.path, text});
+  const r = await call("save", "PUT", "/api/file", {path: S.path, text, base_mtime: S.mtime, force: !!force});
   if (!r) return;
+  if (r.status === 412 && !force) {
+    const ok = await confirmDialog(`${S.path} changed on disk since this page read it. `
+      + "Overwrite it with the editor's text?", "Overwrite");
+    if (ok) save(true); else setStatus("not saved: the file changed on disk", "bad");
+    return;
+  }
   if (r.status !== 200) { setStatus(`not saved: ${r.data.error}`, "bad"); return; }
   S.saved = text;
+  S.mtime = r.data.mtime;
   saveDraft();
   updateDirty();
   setStatus(`saved ${S.path}`);
@@ -575,10 +582,11 @@ function goldenEntry(res, e, i) {
   return div;
 }
 
-function confirmDialog(text) {
+function confirmDialog(text, okLabel) {
   return new Promise((resolve) => {
     const dlg = $("confirm");
     $("confirm-text").textContent = text;
+    $("confirm-ok").textContent = okLabel || "Accept as golden";
     dlg.onclose = () => resolve(dlg.returnValue === "ok");
     dlg.returnValue = "cancel";
     dlg.showModal();
@@ -649,9 +657,9 @@ async function start() {
     }
   });
   document.addEventListener("keydown", (ev) => {
-    if ((ev.ctrlKey || ev.metaKey) && ev.key === "s") { ev.preventDefault(); save(); }
+    if ((ev.ctrlKey || ev.metaKey) && ev.key === "s") { ev.preventDefault(); save(false); }
   });
-  $("save").onclick = save;
+  $("save").onclick = () => save(false);
   $("discard").onclick = () => { $("code").value = S.saved; $("restored").hidden = true; onText(false); };
   $("frame").onchange = () => { S.frame = parseInt($("frame").value, 10); S.drawPos = null; runRender(); };
   $("scrub").oninput = () => { S.drawPos = parseInt($("scrub").value, 10); showDraw(); };
