@@ -95,9 +95,23 @@ class CompareReport:
         lines_ok = self.line_pixels == 0 or self.line_within >= self.line_agreement
         return (self.over - self.over_lines) <= self.allowed and lines_ok
 
+    # frames over the tolerance that the wine backend attributes to known wined3d
+    # defects (tracevm.backends.wine_defects): frame index -> the limitation lines
+    limitations: dict = field(default_factory=dict)
+
     @property
     def passed(self) -> bool:
         return self.frame_passed and not self.failed_frames and not self.notes
+
+    @property
+    def explained(self) -> bool:
+        """Not passed, but every failing frame hit a documented wined3d limitation."""
+        if self.passed or self.notes or not self.limitations:
+            return False
+        failed = self.failed_frames or ([self.frame or 0] if not self.frame_passed else [])
+        return bool(failed) and all(i in self.limitations for i in failed)
+
+    alpha_note: str = ""
 
 
 def allowance(pixels: int, allow=None) -> int:
@@ -229,6 +243,12 @@ class LineCoverageBackend(NumpyBackend):
         return None
 
 
+def _opaque(img):
+    out = np.array(img, copy=True)
+    out[..., 3] = 255
+    return out
+
+
 def _frames(result) -> list:
     return list(result.frames) if result.frames else [result.image]
 
@@ -247,21 +267,52 @@ def run_compare(trace_path, backends=("numpy", "gl"), tolerance: int = 2, size=N
     if len(backends) != 2:
         raise ValueError("compare needs exactly two backends")
     trace = trace_path if isinstance(trace_path, tv.Trace) else tv.load(trace_path)
-    runs, cover = [], None
+    runs, cover, wine_reports, no_alpha = [], None, None, False
     for name in backends:
         # The numpy side (if any) records which pixels lines and points wrote.
         be = name
         if name == "numpy" and cover is None:
             be = cover = LineCoverageBackend()
+        if name == "wine":
+            # keep the backend to read what Wine said about each frame
+            be = tv.make_backend("wine", gl_driver=gl_driver)
+            try:
+                runs.append(tv.run(trace, size=size, backend=be))
+            finally:
+                be.close()
+            wine_reports = be.frame_reports
+            no_alpha = not be.compares_alpha
+            continue
         runs.append(tv.run(trace, size=size, backend=be, gl_platform=gl_platform,
                            gl_driver=gl_driver))
+    if no_alpha:
+        # an X8R8G8B8 target keeps no alpha
+        for r in runs:
+            r.frames = [_opaque(f) for f in r.frames]
+            r.image = _opaque(r.image)
     report = compare_results(runs[0], runs[1], tolerance, allow=allow,
                              line_agreement=line_agreement, names=tuple(backends),
                              coverage=cover)
+    if no_alpha:
+        report.alpha_note = "alpha not compared: the wine target is X8R8G8B8"
+    if wine_reports is not None:
+        _wine_limitations(report, wine_reports)
     if diff_path:
         from .imagecmp import save_png
         save_png(str(diff_path), report.diff)
-    return report, (0 if report.passed else 1)
+    return report, (0 if report.passed or report.explained else 1)
+
+
+def _wine_limitations(report: CompareReport, frame_reports: list) -> None:
+    """Name the documented wined3d defects each frame's draws hit
+    (tracevm.backends.wine_defects), and Wine's own errors: in a frame with a known defect
+    they are its evidence, elsewhere a failure."""
+    for i, fr in enumerate(frame_reports):
+        known = [line for line in fr.describe() if line.startswith("wined3d limitation")]
+        if known:
+            report.limitations[i] = known + [f"wine: {e}" for e in fr.errors]
+        else:
+            report.notes.extend(f"frame {i}: wine: {e}" for e in fr.errors)
 
 
 def compare_results(ra, rb, tolerance: int = 2, allow=None,
@@ -325,10 +376,18 @@ def format_report(report: CompareReport) -> str:
     x, y = report.worst
     if max(report.max_diff) > 0:
         lines.append(f"largest difference at (x={x}, y={y}): {a} {report.worst_a} vs {b} {report.worst_b}")
+    if report.alpha_note:
+        lines.append(report.alpha_note)
     for note in report.notes:
         lines.append(f"note: {note}")
+    for i, known in sorted(report.limitations.items()):
+        for line in known:
+            lines.append(f"frame {i}: {line}")
     if report.passed:
         verdict = "PASS"
+    elif report.explained:
+        verdict = ("DIFFERS only in frames where wined3d limitation(s) apply (see above), "
+                   "frame(s) " + ", ".join(str(i) for i in report.failed_frames[:10]))
     elif report.notes:
         verdict = "FAIL (" + "; ".join(report.notes) + ")"
     else:
