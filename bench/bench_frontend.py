@@ -60,7 +60,7 @@ def _tracevm() -> list:
     return [sys.executable, "-m", "tracevm"]
 
 
-def bench_sizes(sizes, apis, repeat, tmp: Path) -> list:
+def bench_sizes(sizes, apis, repeat, tmp: Path, mix: str = "real") -> list:
     sys.path.insert(0, str(HERE))
     from gen_trace import generate
     rows = []
@@ -68,11 +68,11 @@ def bench_sizes(sizes, apis, repeat, tmp: Path) -> list:
         for n in sizes:
             path = tmp / f"flat_{api}_{n}.trace"
             with open(path, "w") as f:
-                generate(n, api, seed=1, out=f)
+                generate(n, api, seed=1, out=f, mix=mix)
             lines = sum(1 for _ in open(path))
             c = _best(_tracevm() + ["check", str(path)], repeat)
             r = _best(_tracevm() + ["run", str(path), "-o", str(tmp / "out.png")], repeat)
-            rows.append({"api": api, "calls": n, "lines": lines, "MB": path.stat().st_size / 1e6,
+            rows.append({"api": api, "mix": mix, "calls": n, "lines": lines, "MB": path.stat().st_size / 1e6,
                          "check_s": c["wall"], "check_cpu": c["cpu"],
                          "check_lines_per_s": lines / c["wall"], "check_rss_mb": c["rss_mb"],
                          "run_s": r["wall"], "run_cpu": r["cpu"], "run_calls_per_s": n / r["wall"],
@@ -83,7 +83,7 @@ def bench_sizes(sizes, apis, repeat, tmp: Path) -> list:
 
 
 def _fmt(row: dict) -> str:
-    return (f"{row['api']:>4} {row['calls']:>9,} calls {row['MB']:7.1f} MB | check {row['check_s']:6.2f} s "
+    return (f"{row['api']:>4} {row['mix']:>5} {row['calls']:>9,} calls {row['MB']:7.1f} MB | check {row['check_s']:6.2f} s "
             f"(cpu {row['check_cpu']:6.2f}) {row['check_lines_per_s']:>9,.0f} lines/s "
             f"{row['check_rss_mb']:6.0f} MB | run {row['run_s']:6.2f} s (cpu {row['run_cpu']:6.2f}) "
             f"{row['run_calls_per_s']:>8,.0f} calls/s {row['run_rss_mb']:6.0f} MB")
@@ -144,16 +144,19 @@ def main() -> int:
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--json", default=None)
     ap.add_argument("--no-big", action="store_true", help="skip the 4M-number initializer")
+    ap.add_argument("--no-startup", action="store_true", help="skip the start-up figures")
+    ap.add_argument("--mix", choices=("real", "state"), default="real",
+                    help="the generated traces' mix (gen_trace.py): real, or state calls only")
     a = ap.parse_args()
     sizes = [int(s) for s in a.sizes.split(",") if s]
     apis = ("gl", "d3d") if a.api == "both" else (a.api,)
     print(f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores", flush=True)
     with tempfile.TemporaryDirectory() as td:
         tmp = Path(td)
-        res = {"startup": bench_startup(a.repeat, tmp)}
+        res = {} if a.no_startup else {"startup": bench_startup(a.repeat, tmp)}
         if not a.no_big:
             res["big_list"] = bench_big_list()
-        res["sizes"] = bench_sizes(sizes, apis, a.repeat, tmp)
+        res["sizes"] = bench_sizes(sizes, apis, a.repeat, tmp, a.mix)
     if a.json:
         Path(a.json).write_text(json.dumps(res, indent=1))
     return 0
