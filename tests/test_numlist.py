@@ -110,3 +110,17 @@ def test_big_list_fast_path_and_full_parser_agree():
     b = parse_text_full(text).items
     assert a == b and isinstance(a[0].declarators[0].init, ast.NumberList)
     assert a[0].declarators[0].init.values[-1] == 2499.5
+
+
+def test_a_long_number_list_is_not_a_long_statement():
+    """The 4 MiB statement limit counts what the LALR parser is given: a number list read
+    as an array does not count, a nested list of the same size does."""
+    from tracevm.errors import TraceError
+    from tracevm.syntax import fastparse
+    body = ", ".join(f"{i}.5" for i in range(800_000))       # about 7 MiB of text
+    assert len(body) > fastparse.MAX_STATEMENT_CHARS
+    prog = parse_text(f"float v[] = {{ {body} }};\n")
+    assert prog.items[0].declarators[0].init.values.size == 800_000
+    nested = ", ".join("{%d.5, 1.0}" % i for i in range(400_000))
+    with pytest.raises(TraceError, match="a statement of more than 4 MiB"):
+        parse_text(f"float w[][2] = {{ {nested} }};\n")

@@ -472,11 +472,13 @@ _BIG_LIST = re.compile(r"\{([^{}\"/]{200,})\}")
 
 def _take_big_lists(line: str, lineno: int, found: dict) -> str:
     """Replace each long number list of ``line`` by ``{0  ...  }`` of the same length,
-    recording its values in ``found`` by the (line, column) of its ``{``. Only lists whose
+    recording its values in ``found`` by the (line, column) of its ``{``; returns the new
+    line and how many characters became placeholder spaces. Only lists whose
     ``{`` is outside strings and comments are taken (nothing before them on the line opens
     either), and only lists :func:`numlist.parse_body` reads; the others stay as text."""
     out = []
     last = 0
+    taken = 0
     for m in _BIG_LIST.finditer(line):
         before = line[:m.start()]
         if '"' in before or "/*" in before or "//" in before:
@@ -487,11 +489,12 @@ def _take_big_lists(line: str, lineno: int, found: dict) -> str:
         found[(lineno, m.start() + 1)] = values
         out.append(line[last:m.start(1)])
         out.append("0" + " " * (len(m.group(1)) - 1))
+        taken += len(m.group(1)) - 1
         last = m.end(1)
     if not out:
-        return line
+        return line, 0
     out.append(line[last:])
-    return "".join(out)
+    return "".join(out), taken
 
 
 def _items(src: Source, ctx: IncludeContext):
@@ -549,10 +552,12 @@ def _items(src: Source, ctx: IncludeContext):
         if pending_start is None:
             pending_start, pending_line, pending_lines, pending_size = a, lineno, 0, 0
             comp = _Completeness()
-        if len(line) >= 200 and "{" in line and not comp.in_comment:
-            line = _take_big_lists(line, lineno, big)
+        size = len(line)
+        if size >= 200 and "{" in line and not comp.in_comment:
+            line, taken = _take_big_lists(line, lineno, big)
+            size -= taken          # a placeholder's spaces are one token to the parser
         parts.append(line)
-        pending_size += len(line)
+        pending_size += size
         if pending_size > MAX_STATEMENT_CHARS:
             raise error(f"a statement of more than {MAX_STATEMENT_CHARS >> 20} MiB starts here; "
                         "tracevm parses statements up to that size, long lists of plain "
