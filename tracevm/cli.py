@@ -229,7 +229,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_tool(sub, "diff-state", "diff_state", "statedump", "compare two traces' states at matching draws")
     _add_tool(sub, "probe", "probe", "probe", "pixel history: every fragment that touched a pixel")
     _add_tool(sub, "explain", "explain", "explain", "the combiner program at a draw as equations and a picture")
-    _add_tool(sub, "test", "test", "golden", "run traces against their golden expectations")
+    _add_tool(sub, "test", "test", "testrun", "run traces against their golden expectations")
     _add_tool(sub, "compare", "compare", "compare", "render with two backends and compare")
     return p
 

@@ -5,6 +5,7 @@ through the device's public entry points.
 """
 from __future__ import annotations
 
+import io
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -12,6 +13,7 @@ from typing import Optional
 
 import numpy as np
 
+from .. import inputs
 from ..errors import error
 from ..interp.values import ArrayValue, Ref, deref, flatten
 from ..spec import enums
@@ -242,11 +244,19 @@ class Host:
         from PIL import Image as PILImage, UnidentifiedImageError
         p = self._path(path)
         try:
-            with PILImage.open(p) as im:
-                arr = np.asarray(im.convert("RGBA"), dtype=np.float64) / 255.0
+            # Read through tracevm.inputs: the bytes are logged for the result cache (and
+            # come from the shipped files on a cluster worker).
+            data = inputs.read_bytes(p)
         except FileNotFoundError:
             raise self.fail(f"image file not found: {p}")
-        except (UnidentifiedImageError, OSError) as e:
+        except OSError as e:
+            raise self.fail(f"cannot read image {p}: {e.strerror or e}")
+        try:
+            with PILImage.open(io.BytesIO(data)) as im:
+                arr = np.asarray(im.convert("RGBA"), dtype=np.float64) / 255.0
+        except UnidentifiedImageError:
+            raise self.fail(f"cannot read image {p}: not an image file Pillow can identify")
+        except OSError as e:
             raise self.fail(f"cannot read image {p}: {e}")
         if max(arr.shape[:2]) > self.limits.max_texture_size:
             raise self.fail(f"image {p} is larger than the texture limit {self.limits.max_texture_size}")
@@ -454,10 +464,14 @@ class Host:
     def tvLoadMesh(self, path):
         import trimesh
         p = self._path(path)
-        if not p.exists():
+        if not inputs.exists(p):
             raise self.fail(f"mesh file not found: {p}")
         try:
-            tm = trimesh.load(p, force="mesh", process=False)
+            # From the bytes (tracevm.inputs); the file type by extension, as trimesh does
+            # for a path. Only geometry, normals and uv are used, so material files beside
+            # the mesh are not read.
+            tm = trimesh.load(io.BytesIO(inputs.read_bytes(p)), file_type=p.suffix.lstrip(".").lower(),
+                              force="mesh", process=False)
         except Exception as e:  # trimesh raises many kinds on bad files
             raise self.fail(f"cannot read mesh {p}: {e}")
         uv = getattr(tm.visual, "uv", None)

@@ -28,6 +28,7 @@ from lark.lark import PostLex
 
 from . import ast
 from ..errors import Span, TraceError, error
+from .. import inputs
 from .preprocess import (DEFINE_END, INCLUDE, IncludeContext, Source, directive_stage,
                          load_bytes, open_include, prepare_text)
 
@@ -910,8 +911,8 @@ def parse_file(path: str | Path) -> ast.Program:
     name = str(path)
     p = Path(path)
     try:
-        data = p.read_bytes()
-        resolved = p.resolve()
+        data = inputs.read_bytes(p)
+        resolved = inputs.resolve(p)
     except FileNotFoundError:
         raise error(f"cannot open trace file '{name}': no such file") from None
     except IsADirectoryError:

@@ -22,6 +22,7 @@ from typing import Iterator, Optional
 
 from lark import Token
 
+from .. import inputs
 from ..errors import Span, error, register_source
 
 # Characters that Python's str.splitlines() treats as line breaks but C (and the lexer)
@@ -252,7 +253,7 @@ def open_include(ctx: IncludeContext, including: Source, rel: str, span: Span) -
         raise error(f"#include nested too deeply (more than {ctx.max_depth} levels)", span)
     try:
         target = (including.base_dir / rel)
-        resolved = target.resolve()
+        resolved = inputs.resolve(target)
     except (OSError, ValueError, RuntimeError) as exc:
         raise error(f"cannot open include file '{rel}': {exc}", span) from None
     display = include_display_name(including, rel)
@@ -261,7 +262,7 @@ def open_include(ctx: IncludeContext, including: Source, rel: str, span: Span) -
         loop = " -> ".join(ctx.chain_names[first:] + [display])
         raise error(f"#include cycle: {loop}", span)
     try:
-        data = target.read_bytes()
+        data = inputs.read_bytes(target)
     except FileNotFoundError:
         raise error(f"cannot open include file '{rel}': no such file", span) from None
     except IsADirectoryError:
