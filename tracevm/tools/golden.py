@@ -138,6 +138,7 @@ class Expectations:
         except Exception as e:  # tomlkit raises its own ParseError subclasses
             raise ExpectationsError(f"{_rel(self.path)}: {e}") from None
         self.dirty = False
+        self.recorded: list = []  # (trace, key, mode, sha256) of every set_recorded call
         self._validate()
 
     @classmethod
@@ -265,8 +266,6 @@ class Expectations:
     def record(self, entry: Entry, image: np.ndarray) -> bool:
         """Store ``image`` as the new expectation of ``entry``: the golden PNG, and for
         ``exact`` the sha256. Returns True if anything changed."""
-        import tomlkit
-
         digest = imagecmp.pixel_sha256(image)
         changed = False
         old_png = None
@@ -279,23 +278,35 @@ class Expectations:
             os.makedirs(os.path.dirname(entry.golden), exist_ok=True)
             imagecmp.save_png(entry.golden, image)
             changed = True
-        tbl = self.doc[entry.trace]
-        kind, idx = entry.key.split(".", 1)
+        if self.set_recorded(entry.trace, entry.key, entry.mode, digest):
+            changed = True
+        entry.sha256 = digest if entry.mode == "exact" else entry.sha256
+        return changed
+
+    def set_recorded(self, trace: str, key: str, mode: str, digest: str) -> bool:
+        """The file half of :meth:`record`: make sure ``trace``'s ``key`` entry exists and,
+        for ``exact``, holds ``digest``. Returns True if the sha256 changed. (Under
+        pytest-xdist the workers send these edits to the controller, the file's only
+        writer.)"""
+        import tomlkit
+
+        self.recorded.append((trace, key, mode, digest))
+        tbl = self.doc[trace]
+        kind, idx = key.split(".", 1)
         if kind not in tbl or idx not in tbl[kind]:
             it = tomlkit.inline_table()
-            it["mode"] = entry.mode
+            it["mode"] = mode
             if kind not in tbl:
                 tbl.add(tomlkit.key([kind, idx]), it)
             else:
                 tbl[kind][idx] = it
             self.dirty = True
         ent = tbl[kind][idx]
-        if entry.mode == "exact" and ent.get("sha256") != digest:
+        if mode == "exact" and ent.get("sha256") != digest:
             ent["sha256"] = digest
             self.dirty = True
-            changed = True
-        entry.sha256 = digest if entry.mode == "exact" else entry.sha256
-        return changed
+            return True
+        return False
 
     def save(self) -> None:
         if not self.dirty:

@@ -71,10 +71,33 @@ def pytest_collect_file(file_path, parent):
     return TraceFile.from_parent(parent, path=file_path)
 
 
+def _xdist_worker(config) -> bool:
+    return hasattr(config, "workerinput")
+
+
 def pytest_sessionfinish(session, exitstatus):
-    if session.config.getoption("tracevm_update", False):
-        for ex in _cache(session.config).values():
-            ex.save()
+    config = session.config
+    if not config.getoption("tracevm_update", False):
+        return
+    if _xdist_worker(config):
+        # Under pytest-xdist every worker holds its own copy of an expectations file; if
+        # each saved its copy, the last one would undo the others' edits. A worker has
+        # written the golden PNGs of its own items (one item, one file) and sends its
+        # expectations edits to the controller, which applies them all and writes once.
+        config.workeroutput["tracevm_updates"] = [
+            [ex.folder, *rec] for ex in _cache(config).values() for rec in ex.recorded]
+        return
+    for ex in _cache(config).values():
+        ex.save()
+
+
+@pytest.hookimpl(optionalhook=True)
+def pytest_testnodedown(node, error):
+    """pytest-xdist, on the controller: a worker finished; apply its expectations edits
+    (saved by this process's pytest_sessionfinish)."""
+    for folder, trace, key, mode, digest in (getattr(node, "workeroutput", None) or {}).get(
+            "tracevm_updates", []):
+        _expectations(node.config, folder).set_recorded(trace, key, mode, digest)
 
 
 class TraceGoldenFailure(Exception):
