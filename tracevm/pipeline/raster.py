@@ -249,10 +249,12 @@ _ARANGE = np.arange(0)
 def _arange(n: int) -> np.ndarray:
     """``np.arange(n)`` (int64), as a read-only view of a cached, grown-on-demand range."""
     global _ARANGE
-    if _ARANGE.size < n:
-        _ARANGE = np.arange(max(n, 2 * _ARANGE.size))
-        _ARANGE.flags.writeable = False
-    return _ARANGE[:n]
+    a = _ARANGE  # one read of the global: band threads may grow it concurrently
+    if a.size < n:
+        a = np.arange(max(n, 2 * a.size))
+        a.flags.writeable = False
+        _ARANGE = a
+    return a[:n]
 
 
 def _enumerate(t, j, lo, hi):

@@ -29,10 +29,41 @@ def _zeros4(n: int) -> np.ndarray:
     """A read-only (4, n) float32 zero plane: a view of a cached, grown-on-demand buffer
     (``np.broadcast_to`` costs ~20 us per call, more than many stages cost per band)."""
     global _ZERO4
-    if _ZERO4.shape[1] < n:
-        _ZERO4 = np.zeros((4, max(n, 2 * _ZERO4.shape[1])), np.float32)
-        _ZERO4.flags.writeable = False
-    return _ZERO4[:, :n]
+    z = _ZERO4  # one read of the global: band threads may grow it concurrently
+    if z.shape[1] < n:
+        z = np.zeros((4, max(n, 2 * z.shape[1])), np.float32)
+        z.flags.writeable = False
+        _ZERO4 = z
+    return z[:, :n]
+
+
+_POOL = None
+
+
+def _band_pool():
+    """The thread pool for the bands of one triangle batch, or None (the default).
+
+    An experiment kept behind ``TRACEVM_BAND_THREADS=N`` (N >= 2): bench/README.md has
+    the figure it gave at 1024x1024 on 2 cores, below the 1.3x that would make it the
+    default. Output is bit-identical either way (each band owns its rows)."""
+    global _POOL
+    n = _band_threads()
+    if n < 2:
+        return None
+    if _POOL is None or _POOL._max_workers != n:
+        from concurrent.futures import ThreadPoolExecutor
+
+        _POOL = ThreadPoolExecutor(max_workers=n, thread_name_prefix="tracevm-band")
+    return _POOL
+
+
+def _band_threads() -> int:
+    import os
+
+    try:
+        return int(os.environ.get("TRACEVM_BAND_THREADS", "0") or 0)
+    except ValueError:
+        return 0
 
 
 def _evaluate(program, units, frags, api, precision, probe):
@@ -417,7 +448,9 @@ class _Draw:
             return
         ub, starts = np.unique(band, return_index=True)
         ends = np.append(starts[1:], band.size)
-        for b, s, e in zip(ub.tolist(), starts.tolist(), ends.tolist()):
+        work = list(zip(ub.tolist(), starts.tolist(), ends.tolist()))
+
+        def one_band(b, s, e):
             y0 = b * bh
             y1 = min(y0 + bh, fb.height)
             for t, i, j in raster.band_chunks(tris, item[s:e], y0, y1):
@@ -475,6 +508,16 @@ class _Draw:
                 # primitive ids are read only by the probe
                 pid = tris.src[t] if self.probe is not None else None
                 self.shade_merge(frags, z, w, pid, y0, y1)
+
+        pool = _band_pool() if self.probe is None and len(work) > 1 else None
+        if pool is None:
+            for b, s, e in work:
+                one_band(b, s, e)
+        else:
+            # Bands cover disjoint rows, so they merge into disjoint parts of the
+            # framebuffer and may run at once (numpy releases the GIL in large kernels).
+            for f in [pool.submit(one_band, b, s, e) for b, s, e in work]:
+                f.result()
 
     # -- lines and points -----------------------------------------------------------------
     def segments(self, xs, ys, zs, invw, attr, prim_id):
