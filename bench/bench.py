@@ -3,6 +3,7 @@
     python bench/bench.py [--quick] [--frames N] [--only TEXT] [--no-traces]
                           [--traces DIR] [--size WxH] [--precision P] [--in-process]
                           [--json FILE]
+    python bench/bench.py --vs-mesa [--frames N] [--only TEXT] [--size WxH]
 
 Two kinds of scene, one table:
 
@@ -15,6 +16,14 @@ Two kinds of scene, one table:
   generation), the device state machines and the final RGBA8 read-back are excluded.
   ms/frame = (clear + draw time of one run) / presented frames; the median over N runs
   (after one warm-up run) is reported, with the draws per frame beside it.
+
+``--vs-mesa``: every trace side by side through the numpy pipeline and through the gl
+backend on Mesa's llvmpipe (one thread: ``LP_NUM_THREADS=0``) and softpipe, in the same
+run (one child process per trace and renderer: Mesa reads its driver from the environment
+once). Here each repeat is a whole ``api.run`` with one backend kept across repeats --
+interpretation and host calls included for all three alike, the gl backend's read-back of
+every presented frame too -- divided by the presented frames; the ratios are Mesa's
+ms/frame over numpy's (above 1: numpy is faster).
 
 Memory: ``traced`` is the tracemalloc peak (numpy registers its buffers) over start-up and
 one frame (a built-in scene) or one whole run (a trace); ``RSS`` is the process's
@@ -359,6 +368,76 @@ def all_scenes(quick: bool, traces_dir, with_traces: bool = True):
     return scenes
 
 
+# ---------------------------------------------------------------------------------------
+# --vs-mesa
+# ---------------------------------------------------------------------------------------
+MESA_DRIVERS = (("llvmpipe", {"GALLIUM_DRIVER": "llvmpipe", "LP_NUM_THREADS": "0"}),
+                ("softpipe", {"GALLIUM_DRIVER": "softpipe"}))
+
+
+def measure_run(path: str, frames: int, size, renderer: str) -> dict:
+    """ms per presented frame of whole runs of ``path`` (parsed once) on one backend kept
+    across runs: ``numpy`` or ``gl`` (the driver comes from the environment)."""
+    import tracevm.api as tv
+
+    trace = tv.load(path)
+    be = tv.make_backend(renderer, precision=PRECISION) if renderer == "gl" else tv.make_backend("numpy")
+    res = tv.run(trace, size=size, backend=be)          # warm-up (and the context)
+    per = []
+    for _ in range(frames):
+        t0 = time.perf_counter()
+        res = tv.run(trace, size=size, backend=be)
+        per.append((time.perf_counter() - t0) * 1000.0 / max(len(res.frames), 1))
+    renderer_name = getattr(be, "renderer", renderer)
+    if hasattr(be, "close"):
+        be.close()
+    return {"ms": statistics.median(per), "min_ms": min(per), "renderer": renderer_name}
+
+
+def vs_mesa(traces_dir: str, frames: int, size, only=None, out=sys.stdout) -> list:
+    """The side-by-side table; returns its rows."""
+    paths = [p for p in sorted(glob.glob(os.path.join(traces_dir, "*.trace")))
+             if not only or only in os.path.basename(p)]
+    head = (f"{'trace at ' + str(size[0]) + 'x' + str(size[1]):34s} {'numpy ms':>9s} "
+            f"{'llvmpipe-1':>10s} {'softpipe':>9s} {'llvm/np':>8s} {'soft/np':>8s}")
+    out.write(head + "\n" + "-" * len(head) + "\n")
+    rows = []
+    for p in paths:
+        row = {"trace": os.path.basename(p)}
+        for label, env in (("numpy", {}),) + MESA_DRIVERS:
+            cmd = [sys.executable, os.path.abspath(__file__), "--child-run", p, "--renderer",
+                   "numpy" if label == "numpy" else "gl", "--frames", str(frames),
+                   "--size", f"{size[0]}x{size[1]}"]
+            proc = subprocess.run(cmd, capture_output=True, text=True, env=dict(os.environ, **env))
+            if proc.returncode != 0:
+                row[label] = None
+                row[label + "_error"] = (proc.stderr.strip().splitlines() or ["failed"])[-1]
+            else:
+                r = json.loads(proc.stdout.strip().splitlines()[-1])
+                row[label] = r["ms"]
+                row[label + "_renderer"] = r["renderer"]
+        np_ms = row["numpy"]
+
+        def cell(v, w):
+            return f"{v:{w}.1f}" if v is not None else f"{'n/a':>{w}s}"
+
+        def ratio(v):
+            return f"{v / np_ms:8.2f}" if v is not None and np_ms else f"{'n/a':>8s}"
+
+        out.write(f"{row['trace']:34s} {cell(np_ms, 9)} {cell(row['llvmpipe'], 10)} "
+                  f"{cell(row['softpipe'], 9)} {ratio(row['llvmpipe'])} {ratio(row['softpipe'])}\n")
+        out.flush()
+        rows.append(row)
+    for label, _ in MESA_DRIVERS:
+        errs = [r for r in rows if r.get(label) is None]
+        if errs:
+            out.write(f"{label}: not measured ({errs[0].get(label + '_error')})\n")
+        names = {r.get(label + "_renderer") for r in rows if r.get(label) is not None}
+        if names:
+            out.write(f"{label}: {', '.join(sorted(names))}\n")
+    return rows
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--frames", type=int, default=None,
@@ -375,12 +454,25 @@ def main(argv=None):
     ap.add_argument("--in-process", action="store_true",
                     help="run every scene in this process (RSS column is then cumulative)")
     ap.add_argument("--json", default=None, help="also write the rows to this JSON file")
+    ap.add_argument("--vs-mesa", action="store_true",
+                    help="the traces through numpy, Mesa llvmpipe (1 thread) and softpipe, with ratios")
     ap.add_argument("--child", default=None, help=argparse.SUPPRESS)
+    ap.add_argument("--child-run", default=None, help=argparse.SUPPRESS)
+    ap.add_argument("--renderer", default="numpy", help=argparse.SUPPRESS)
     a = ap.parse_args(argv)
     global PRECISION
     PRECISION = a.precision
     frames = a.frames if a.frames is not None else (3 if a.quick else 7)
     size = tuple(int(v) for v in a.size.lower().split("x"))
+    if a.child_run is not None:
+        print(json.dumps(measure_run(a.child_run, frames, size, a.renderer)))
+        return
+    if a.vs_mesa:
+        rows = vs_mesa(a.traces, frames, size, a.only)
+        if a.json:
+            with open(a.json, "w") as f:
+                json.dump(rows, f, indent=1)
+        return
     scenes = all_scenes(a.quick, a.traces, not a.no_traces)
     if a.child is not None:
         kind, name, arg, _ = next(s for s in scenes if s[1] == a.child)
