@@ -1,4 +1,5 @@
 """A whole DrawCall through NumpyBackend: textured triangles, the combiner, the probe."""
+import os
 import numpy as np
 import pytest
 
@@ -172,3 +173,43 @@ def test_run_precision_reaches_a_backend_instance_and_gl_refuses_unorm8():
     assert be.precision == "unorm8"
     with pytest.raises(TraceError, match="unorm8"):
         tv.run(tv.loads(text), backend="gl", precision="unorm8")
+
+
+def test_coverage_reuse_across_passes_is_bit_identical():
+    # Multi-pass frames redraw the same geometry: the second pass reuses the first's
+    # coverage (render._coverage); the pictures equal those rendered with no reuse.
+    import tracevm.api as tv
+    from tracevm.pipeline import render
+
+    path = os.path.join(os.path.dirname(__file__), "..", "traces", "dot3_multilight_d3d.trace")
+    seen = []
+    orig = render._coverage
+
+    def spy(tris, bh, h):
+        memo = render._COVERAGE
+        out = orig(tris, bh, h)
+        seen.append(memo is not None and out is memo[2])
+        return out
+
+    render._coverage = spy
+    try:
+        with_reuse = tv.run(path, size=(96, 96))
+    finally:
+        render._coverage = orig
+
+    def fresh(tris, bh, h):
+        render._COVERAGE = None
+        return orig(tris, bh, h)
+
+    render._coverage = fresh
+    try:
+        without = tv.run(path, size=(96, 96))
+    finally:
+        render._coverage = orig
+    assert sum(seen) >= 3, seen  # the light passes reused the base pass's coverage
+    assert len(with_reuse.frames) == len(without.frames)
+    for a, b in zip(with_reuse.frames, without.frames):
+        assert np.array_equal(a, b)
+    # what is kept cannot be written to
+    kept = render._COVERAGE[2][0][2][0][1]
+    assert not kept.flags.writeable

@@ -37,6 +37,57 @@ def _zeros4(n: int) -> np.ndarray:
     return z[:, :n]
 
 
+#: The coverage of the last triangle batch: ((i0, j0, i1, j1, edge), (band height,
+#: target height), bands). See :func:`_coverage`.
+_COVERAGE = None
+#: Coverage is kept for reuse only up to this many candidate pixels (bounding-box area
+#: summed over the batch's triangles and bands): 3 int64 per fragment, ~48 MB at most.
+COVERAGE_KEEP_MAX = 2_000_000
+
+
+def _coverage(tris, bh: int, height: int) -> list:
+    """The fragments of a set-up triangle batch, band by band: ``[(y0, y1, chunks)]`` with
+    ``chunks`` the ``(t, i, j)`` batches of :func:`raster.band_chunks`.
+
+    Multi-pass techniques redraw the same geometry once per pass (dot3_multilight: a pass
+    per light). Which pixels a triangle covers is a pure function of its snapped edges
+    and bounding box (and the band layout), so when a batch's ``i0, j0, i1, j1, edge``
+    are equal, value for value, to the previous batch's, the previous enumeration is
+    returned as it was -- bit-identical by construction (the arrays are read-only, so no
+    later stage can have changed them). Attributes are still interpolated per pass: the
+    planes differ (each light's colours)."""
+    global _COVERAGE
+    geo = (tris.i0, tris.j0, tris.i1, tris.j1, tris.edge)
+    memo = _COVERAGE  # one read: another thread may replace it
+    if memo is not None and memo[1] == (bh, height) and all(
+            a.shape == b.shape and np.array_equal(a, b) for a, b in zip(memo[0], geo)):
+        return memo[2]
+    band, item = raster.bin_bands(tris, bh)
+    if band.size == 0:
+        return []
+    ub, starts = np.unique(band, return_index=True)
+    ends = np.append(starts[1:], band.size)
+    bands = []
+    for b, s, e in zip(ub.tolist(), starts.tolist(), ends.tolist()):
+        y0 = b * bh
+        bands.append((y0, min(y0 + bh, height), item[s:e]))
+    rows = np.minimum(tris.j1, height - 1) - tris.j0 + 1
+    area = int(np.sum(rows * (tris.i1 - tris.i0 + 1)))
+    if area > COVERAGE_KEEP_MAX:
+        # too large to keep: enumerate lazily, band by band, as the draw consumes it
+        return [(y0, y1, raster.band_chunks(tris, items, y0, y1)) for y0, y1, items in bands]
+    out = []
+    for y0, y1, items in bands:
+        chunks = []
+        for c in raster.band_chunks(tris, items, y0, y1):
+            for a in c:
+                a.flags.writeable = False
+            chunks.append(c)
+        out.append((y0, y1, chunks))
+    _COVERAGE = (geo, (bh, height), out)
+    return out
+
+
 _POOL = None
 
 
@@ -442,18 +493,12 @@ class _Draw:
         if persp and gcols:
             gcols = [wcol] + gcols
         gidx = {c: k for k, c in enumerate(gcols)}
-        bh = raster.band_height(fb.width)
-        band, item = raster.bin_bands(tris, bh)
-        if band.size == 0:
+        work = _coverage(tris, raster.band_height(fb.width), fb.height)
+        if not work:
             return
-        ub, starts = np.unique(band, return_index=True)
-        ends = np.append(starts[1:], band.size)
-        work = list(zip(ub.tolist(), starts.tolist(), ends.tolist()))
 
-        def one_band(b, s, e):
-            y0 = b * bh
-            y1 = min(y0 + bh, fb.height)
-            for t, i, j in raster.band_chunks(tris, item[s:e], y0, y1):
+        def one_band(y0, y1, chunks):
+            for t, i, j in chunks:
                 n = t.size
                 Vp, G = raster.interpolate(tris, t, i, j, gcols)
                 z = zconst if drop_z else Vp[0]
@@ -511,12 +556,12 @@ class _Draw:
 
         pool = _band_pool() if self.probe is None and len(work) > 1 else None
         if pool is None:
-            for b, s, e in work:
-                one_band(b, s, e)
+            for w in work:
+                one_band(*w)
         else:
             # Bands cover disjoint rows, so they merge into disjoint parts of the
             # framebuffer and may run at once (numpy releases the GIL in large kernels).
-            for f in [pool.submit(one_band, b, s, e) for b, s, e in work]:
+            for f in [pool.submit(one_band, *w) for w in work]:
                 f.result()
 
     # -- lines and points -----------------------------------------------------------------
