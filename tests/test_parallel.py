@@ -74,6 +74,17 @@ def test_jobs_2_same_as_serial(suite):
     assert par.rendered == serial.rendered == 9 and par.cpu_seconds > 0
 
 
+def test_jobs_2_same_as_serial_over_the_project_traces(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    proj = os.path.join(ROOT, "traces")
+    serial, s_out = run_suite(proj, jobs=1, output="rep1", keep_images=True)
+    par, p_out = run_suite(proj, jobs=2, output="rep2", keep_images=True)
+    assert serial.ok and par.ok and statuses(par) == statuses(serial)
+    assert norm(p_out) == norm(s_out)
+    r1 = report_files("rep1")
+    assert r1 == report_files("rep2") and len([k for k in r1 if k.endswith(".png")]) >= 3 * 30
+
+
 def test_cli_jobs_exit_status_and_bad_option(suite):
     def cli(*args):
         return subprocess.run([sys.executable, "-m", "tracevm", "test", *args],
@@ -251,6 +262,11 @@ def test_pytest_xdist_same_results_and_update(suite):
     assert fs == _failures(par.stdout) and len(fs) == 4, serial.stdout
     assert "16 px differ" in fs["solid_1.trace::frame.last"]
     assert "does not match the recorded sha256" in par.stdout
+
+    # the project's traces: the same items and outcomes under -n 2
+    ps, pp = _pytest(["traces"], ROOT), _pytest(["traces", "-n", "2"], ROOT)
+    assert ps.returncode == pp.returncode == 0, ps.stdout[-2000:]
+    assert _outcomes(ps.stdout) == _outcomes(pp.stdout) and len(_outcomes(ps.stdout)) >= 30
 
     # --tracevm-update under -n 2: every worker's edits land in the one expectations file
     exp = os.path.join(suite, "expectations.toml")
