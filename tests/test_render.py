@@ -124,7 +124,7 @@ def test_precision_passes_through_and_unorm8_quantises_colours(monkeypatch, prec
     from tracevm.pipeline import render
     seen = {}
 
-    def fake(program, units, frags, api, precision, probe):
+    def fake(program, units, frags, api, precision, probe, memo=None):
         seen.setdefault("p", []).append((frags.primary.copy(), precision))
         return frags.primary
 
@@ -188,10 +188,11 @@ def test_coverage_reuse_across_passes_is_bit_identical():
     def spy(tris, bh, h):
         memo = render._COVERAGE
         out = orig(tris, bh, h)
-        seen.append(memo is not None and out is memo[2])
+        seen.append(out[1] and out[0] is memo[2])
         return out
 
     render._coverage = spy
+    render._SAMPLES.hits = 0
     try:
         with_reuse = tv.run(path, size=(96, 96))
     finally:
@@ -207,6 +208,7 @@ def test_coverage_reuse_across_passes_is_bit_identical():
     finally:
         render._coverage = orig
     assert sum(seen) >= 3, seen  # the light passes reused the base pass's coverage
+    assert render._SAMPLES.hits > 0   # ... and the normal-map lookups of the first light
     assert len(with_reuse.frames) == len(without.frames)
     for a, b in zip(with_reuse.frames, without.frames):
         assert np.array_equal(a, b)

@@ -69,8 +69,9 @@ def _identity(x: np.ndarray) -> np.ndarray:
 class _Texels:
     """Lazy, cached texture reads of one batch."""
 
-    def __init__(self, units, frags, api, quant, probe, pidx, channels):
+    def __init__(self, units, frags, api, quant, probe, pidx, channels, memo=None):
         self.units = units
+        self.memo = memo if probe is None else None  # a SampleMemo (texture/sample_memo.py)
         self.channels = channels  # unit -> channels read (CombinerProgram.texel_channels)
         self.frags = frags
         self.api = api
@@ -110,8 +111,13 @@ class _Texels:
             # offsets move the lookup, not the LOD (Mesa swrast's ATI_envmap_bumpmap
             # samples the target with the span's precomputed lambda; README choices).
             derivs = self.frags.derivs[u] if u < len(self.frags.derivs) else None
-            val = sample(unit, coords, derivs, api=self.api, probe=self.probe,
-                         probe_index=self.pidx, unit_index=u, channels=self.channels.get(u))
+            ch = self.channels.get(u)
+            val = self.memo.get(unit, coords, derivs, self.api, ch) if self.memo is not None else None
+            if val is None:
+                val = sample(unit, coords, derivs, api=self.api, probe=self.probe,
+                             probe_index=self.pidx, unit_index=u, channels=ch)
+                if self.memo is not None:
+                    self.memo.put(unit, coords, derivs, self.api, ch, val)
         self.raw_cache[u] = val
         return val
 
@@ -248,7 +254,8 @@ def _at(v, i, width):
 
 
 def evaluate(program: CombinerProgram, units: list, frags, *, api: str,
-             precision: str = "float32", probe=None, colors_clamped: bool = False) -> np.ndarray:
+             precision: str = "float32", probe=None, colors_clamped: bool = False,
+             memo=None) -> np.ndarray:
     """Run ``program`` on ``frags`` (a FragmentInputs of n fragments).
 
     units: the 8 TextureUnits of the draw. api: "gl" or "d3d". precision: "float32" or
@@ -256,7 +263,8 @@ def evaluate(program: CombinerProgram, units: list, frags, *, api: str,
     fragment index in this batch, or None) and ``record(kind, **data)``.
     ``colors_clamped``: the caller guarantees float32 primary/secondary planes already in
     [0, 1] (the rasterizer clamps them), so the clamp below would copy them unchanged.
-    Returns (4, n) float32 RGBA in [0, 1].
+    ``memo``: a :class:`tracevm.texture.sample_memo.SampleMemo` whose equal lookups are
+    reused (a multi-pass frame's later passes). Returns (4, n) float32 RGBA in [0, 1].
     """
     n = frags.n
     quant = quantize_unorm8 if precision == "unorm8" else _identity
@@ -276,7 +284,7 @@ def evaluate(program: CombinerProgram, units: list, frags, *, api: str,
         pidx = None
     rec = probe is not None and pidx is not None
     ctx = _Texels(units, frags, api, quant, probe if rec else None, pidx,
-                  {} if rec else program.texel_channels)
+                  {} if rec else program.texel_channels, memo)
 
     # Pass 1: bump stages, so every read of a target unit sees its perturbed coordinates.
     for st in program.stages:

@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..combiner.program import Source
+from ..texture.sample_memo import SampleMemo
 from . import assemble, clip as clipmod, raster
 from .fragments import FragmentInputs
 from .output import merge_layer, quantize8
@@ -37,6 +38,8 @@ def _zeros4(n: int) -> np.ndarray:
     return z[:, :n]
 
 
+#: Texture lookups over the fragments of :data:`_COVERAGE`, for the passes that reuse it.
+_SAMPLES = SampleMemo()
 #: The coverage of the last triangle batch: ((i0, j0, i1, j1, edge), (band height,
 #: target height), bands). See :func:`_coverage`.
 _COVERAGE = None
@@ -45,9 +48,10 @@ _COVERAGE = None
 COVERAGE_KEEP_MAX = 2_000_000
 
 
-def _coverage(tris, bh: int, height: int) -> list:
-    """The fragments of a set-up triangle batch, band by band: ``[(y0, y1, chunks)]`` with
-    ``chunks`` the ``(t, i, j)`` batches of :func:`raster.band_chunks`.
+def _coverage(tris, bh: int, height: int) -> tuple:
+    """The fragments of a set-up triangle batch, band by band: ``([(y0, y1, chunks)],
+    reused)`` with ``chunks`` the ``(t, i, j)`` batches of :func:`raster.band_chunks` and
+    ``reused`` True when they are the previous batch's.
 
     Multi-pass techniques redraw the same geometry once per pass (dot3_multilight: a pass
     per light). Which pixels a triangle covers is a pure function of its snapped edges
@@ -55,16 +59,17 @@ def _coverage(tris, bh: int, height: int) -> list:
     are equal, value for value, to the previous batch's, the previous enumeration is
     returned as it was -- bit-identical by construction (the arrays are read-only, so no
     later stage can have changed them). Attributes are still interpolated per pass: the
-    planes differ (each light's colours)."""
+    planes differ (each light's colours). Texture lookups of a reused batch go through
+    :data:`_SAMPLES` (texture/sample_memo.py), emptied whenever the geometry changes."""
     global _COVERAGE
     geo = (tris.i0, tris.j0, tris.i1, tris.j1, tris.edge)
     memo = _COVERAGE  # one read: another thread may replace it
     if memo is not None and memo[1] == (bh, height) and all(
             a.shape == b.shape and np.array_equal(a, b) for a, b in zip(memo[0], geo)):
-        return memo[2]
+        return memo[2], True
     band, item = raster.bin_bands(tris, bh)
     if band.size == 0:
-        return []
+        return [], False
     ub, starts = np.unique(band, return_index=True)
     ends = np.append(starts[1:], band.size)
     bands = []
@@ -75,7 +80,7 @@ def _coverage(tris, bh: int, height: int) -> list:
     area = int(np.sum(rows * (tris.i1 - tris.i0 + 1)))
     if area > COVERAGE_KEEP_MAX:
         # too large to keep: enumerate lazily, band by band, as the draw consumes it
-        return [(y0, y1, raster.band_chunks(tris, items, y0, y1)) for y0, y1, items in bands]
+        return [(y0, y1, raster.band_chunks(tris, items, y0, y1)) for y0, y1, items in bands], False
     out = []
     for y0, y1, items in bands:
         chunks = []
@@ -85,7 +90,8 @@ def _coverage(tris, bh: int, height: int) -> list:
             chunks.append(c)
         out.append((y0, y1, chunks))
     _COVERAGE = (geo, (bh, height), out)
-    return out
+    _SAMPLES.clear()   # lookups of other fragments can never be reused again
+    return out, False
 
 
 _POOL = None
@@ -117,7 +123,7 @@ def _band_threads() -> int:
         return 0
 
 
-def _evaluate(program, units, frags, api, precision, probe):
+def _evaluate(program, units, frags, api, precision, probe, memo=None):
     """The combiner (texturing included); the empty program is PRIMARY (+ SECONDARY).
     ``frags``' colours come from :meth:`_Draw.colors_and_coords`, clamped to [0, 1]."""
     if not program.stages:
@@ -128,7 +134,7 @@ def _evaluate(program, units, frags, api, precision, probe):
         return out
     from ..combiner.evaluate import evaluate
     return evaluate(program, units, frags, api=api, precision=precision, probe=probe,
-                    colors_clamped=True)
+                    colors_clamped=True, memo=memo)
 
 
 @dataclass
@@ -256,8 +262,9 @@ class _Draw:
                 derivs[u] = d
         return primary, secondary, coords, derivs
 
-    def shade_merge(self, frags: FragmentInputs, z, invw, prim_id, y0, y1):
-        """Combiner + output merger for a batch whose pixels lie in rows [y0, y1)."""
+    def shade_merge(self, frags: FragmentInputs, z, invw, prim_id, y0, y1, memo=None):
+        """Combiner + output merger for a batch whose pixels lie in rows [y0, y1).
+        ``memo``: texture lookups of earlier passes over the same fragments."""
         fb = self.fb
         call = self.call
         probe = self.probe
@@ -268,7 +275,8 @@ class _Draw:
         stash = {}
         if probe is not None and y0 <= probe.y < y1:
             pf = np.flatnonzero((i == probe.x) & (j == probe.y)).tolist()
-        rgba = _evaluate(call.program, call.units, frags, self.api, self.precision, None)
+        rgba = _evaluate(call.program, call.units, frags, self.api, self.precision, None,
+                         memo if probe is None else None)
         for f in pf:
             saved = probe.events
             probe.events = []
@@ -493,9 +501,11 @@ class _Draw:
         if persp and gcols:
             gcols = [wcol] + gcols
         gidx = {c: k for k, c in enumerate(gcols)}
-        work = _coverage(tris, raster.band_height(fb.width), fb.height)
+        work, reused = _coverage(tris, raster.band_height(fb.width), fb.height)
         if not work:
             return
+        # the same fragments as the previous batch: its texture lookups may be reused
+        memo = _SAMPLES if reused and self.probe is None else None
 
         def one_band(y0, y1, chunks):
             for t, i, j in chunks:
@@ -552,7 +562,7 @@ class _Draw:
                                        x=i.astype(np.int32), y=j.astype(np.int32))
                 # primitive ids are read only by the probe
                 pid = tris.src[t] if self.probe is not None else None
-                self.shade_merge(frags, z, w, pid, y0, y1)
+                self.shade_merge(frags, z, w, pid, y0, y1, memo)
 
         pool = _band_pool() if self.probe is None and len(work) > 1 else None
         if pool is None:
