@@ -280,3 +280,12 @@ def test_pytest_xdist_same_results_and_update(suite):
     assert out["suite/solid_2.trace::frame.last"] == "PASSED", again.stdout
     # what cannot pass still does not: the trace errors
     assert out["suite/bad_syntax.trace::frame.last"] == "FAILED" and upd.returncode == 1
+
+
+def test_dask_bad_address_is_a_clear_error_before_anything_is_written(suite, capsys):
+    pytest.importorskip("distributed", reason="the dask extra (tracevm[dask]) is not installed")
+    from tracevm.cli import main
+    assert main(["test", suite, "--dask", "nonsense", "--output", "rep"]) == 2
+    err = capsys.readouterr().err
+    assert "bad Dask scheduler address 'nonsense'" in err and "Traceback" not in err
+    assert not os.path.exists("rep")

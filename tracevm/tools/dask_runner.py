@@ -81,12 +81,19 @@ def _guess(spec: RenderSpec, hint) -> dict:
     return out
 
 
-def _client(address):
+def connect(address):
+    """A ``distributed.Client`` of the scheduler at ``address`` (raises OSError when it
+    cannot be reached within 20 s, ValueError for a malformed address)."""
+    check_available()
     from distributed import Client
 
+    return Client(address, timeout="20s")
+
+
+def _client(address):
     if hasattr(address, "submit"):
         return address, False
-    return Client(address, timeout="20s"), True
+    return connect(address), True
 
 
 def run_dask(specs: list, address, hints: list) -> Iterator[tuple]:

@@ -246,6 +246,13 @@ def run_tests(paths, update: bool = False, add_missing: bool = False,
             todo.append(i)
     run.cached = len([r for r in ready.values() if r is not None]) if cache is not None else None
     serial = dask is None and (jobs <= 1 or len(todo) <= 1)
+    own_client = None
+    if dask is not None and todo and not hasattr(dask, "submit"):
+        # Connect before anything is printed or written: an unreachable scheduler is an
+        # error of the whole run, not of the traces after the cached ones.
+        from .dask_runner import connect
+
+        dask = own_client = connect(dask)
 
     def rendered():
         yield from ready.items()
@@ -285,6 +292,8 @@ def run_tests(paths, update: bool = False, add_missing: bool = False,
         when = "cached" if res is not None and res.cached else f"{dt:.2f} s"
         prog.finish_trace(f"{_STATUS_WORD[worst]:7s} {pl.name} ({when})", details,
                           important=worst in ("fail", "error", "xpass"), counted=not serial)
+    if own_client is not None:
+        own_client.close()
     for ex in touched.values():
         ex.save()
     run.seconds = time.monotonic() - t0
@@ -389,5 +398,10 @@ def cmd_test(args: argparse.Namespace) -> int:
             print(f"tracevm test: error: cannot reach the Dask scheduler {dask}: {e}",
                   file=sys.stderr)
             return 1
+        raise
+    except ValueError as e:
+        if dask:  # distributed's own message: "missing port number in address ..."
+            print(f"tracevm test: error: bad Dask scheduler address {dask!r}: {e}", file=sys.stderr)
+            return 2
         raise
     return 0 if run.ok else 1
