@@ -275,8 +275,10 @@ class _Draw:
         stash = {}
         if probe is not None and y0 <= probe.y < y1:
             pf = np.flatnonzero((i == probe.x) & (j == probe.y)).tolist()
-        rgba = _evaluate(call.program, call.units, frags, self.api, self.precision, None,
-                         memo if probe is None else None)
+        # (memo only when there is one: _evaluate's six-argument form stays the hook the
+        # raster tests replace)
+        kw = {"memo": memo} if memo is not None and probe is None else {}
+        rgba = _evaluate(call.program, call.units, frags, self.api, self.precision, None, **kw)
         for f in pf:
             saved = probe.events
             probe.events = []
