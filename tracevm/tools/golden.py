@@ -31,7 +31,6 @@ from typing import Optional
 import numpy as np
 
 from . import imagecmp
-from ..errors import TraceError
 
 EXPECTATIONS_NAME = "expectations.toml"
 GOLDEN_DIR = "golden"
