@@ -104,6 +104,17 @@ def _mp_context():
     return mp.get_context("forkserver" if "forkserver" in methods else "spawn")
 
 
+def _prewarm() -> None:
+    """Build what every render needs once, here, so forked workers inherit it instead of
+    each building its own: the LALR parser (~0.3 s of CPU) and the pipeline modules."""
+    import tracevm.api  # noqa: F401
+    from ..backends import numpy_backend  # noqa: F401
+    from ..pipeline import render  # noqa: F401
+    from ..syntax.parser import get_lark
+
+    get_lark()
+
+
 def _pool_init() -> None:
     # One core per worker: BLAS thread pools would fight the other workers for the cores.
     os.environ.setdefault("OMP_NUM_THREADS", "1")
@@ -126,8 +137,10 @@ def run_local(specs: list, jobs: int, on_progress: Optional[Callable] = None,
     from concurrent.futures.process import BrokenProcessPool
 
     n = min(jobs, len(specs))
-    with ProcessPoolExecutor(max_workers=n, mp_context=_mp_context(),
-                             initializer=_pool_init) as pool:
+    ctx = _mp_context()
+    if ctx.get_start_method() == "fork":
+        _prewarm()
+    with ProcessPoolExecutor(max_workers=n, mp_context=ctx, initializer=_pool_init) as pool:
         # Submitted a few at a time, in order, so early traces finish early and the
         # ordered output can flow while later ones render.
         pending = {}
