@@ -35,6 +35,12 @@ UNKNOWN = Kind("unknown")
 NUM = Kind("num")
 STR = Kind("str")
 
+# The calls whose literal values _literal_values looks at (the others return at once).
+_LITERAL_CHECKED = frozenset({
+    "SetTextureStageState", "GetTextureStageState", "SetTexture", "GetTexture",
+    "SetRenderState", "GetRenderState", "glTexEnvf", "glTexEnvi", "glEnable", "glDisable",
+    "glIsEnabled", "glActiveTexture", "glClientActiveTexture", "glBlendFunc"})
+
 # Families that fit any numeric slot.
 _NEUTRAL = {"common", "math"}
 
@@ -73,19 +79,23 @@ class Checker:
         top: list[set] = [set()]
         for it in self.program.items:
             if isinstance(it, ast.FunctionDef):
-                if it.name in registry.ALL_CALLABLE:
-                    self.err(f"'{it.name}' is an API function and cannot be redefined", it.name_span)
-                scope = [set(self.global_names), {p.name for p in it.params}]
-                seen = set()
-                for p in it.params:
-                    if p.name in seen:
-                        self.err(f"parameter '{p.name}' appears twice", p.span)
-                    seen.add(p.name)
-                for s in it.body.body:
-                    self.stmt(s, scope)
+                self.function_def(it)
             else:
                 self.stmt(it, top)
         return self.diags
+
+    def function_def(self, it: ast.FunctionDef) -> None:
+        """A top-level function: its name, its parameters, its body (globals in scope)."""
+        if it.name in registry.ALL_CALLABLE:
+            self.err(f"'{it.name}' is an API function and cannot be redefined", it.name_span)
+        scope = [set(self.global_names), {p.name for p in it.params}]
+        seen = set()
+        for p in it.params:
+            if p.name in seen:
+                self.err(f"parameter '{p.name}' appears twice", p.span)
+            seen.add(p.name)
+        for s in it.body.body:
+            self.stmt(s, scope)
 
     def stmt(self, s, scopes: list) -> None:
         t = type(s)
@@ -220,6 +230,8 @@ class Checker:
             for x in e.items:
                 self.expr(x, scopes)
             return UNKNOWN
+        if t is ast.NumberList:      # numbers only: nothing to check
+            return UNKNOWN
         return UNKNOWN
 
     def _lvalue(self, target, scopes) -> None:
@@ -296,7 +308,7 @@ class Checker:
             params = ", ".join(p.name for p in fn.params)
             self.err(f"{fn.name} takes {want} argument(s) ({params}), {n} given", span)
             return
-        by_name = {p.name: (i, p) for i, p in enumerate(fn.params)}
+        by_name = fn.param_index
         for i, (p, a, k) in enumerate(zip(fn.params, args, kinds)):
             t = p.type
             if isinstance(t, Polymorphic):
@@ -323,6 +335,9 @@ class Checker:
         """Warn about literal values the API will reject at run time (contract §6: stage
         99, an unknown state, an enum GL does not accept for that pname); ``--strict``
         makes them errors."""
+        name = fn.canonical
+        if name not in _LITERAL_CHECKED:
+            return
         from .spec import d3d as d3d_spec, enums, gl as gl_spec
         lit = [k.value if k.what in ("num", "const") and isinstance(k.value, (int, float)) else None
                for k in kinds]

@@ -46,12 +46,15 @@ def add_limit_arguments(p: argparse.ArgumentParser) -> None:
                    help=f"largest 2D texture side (default {d.max_texture_size})")
     g.add_argument("--max-texture3d-size", type=int, default=d.max_texture3d_size, metavar="N",
                    help=f"largest 3D texture side (default {d.max_texture3d_size})")
+    g.add_argument("--max-trace-size", type=int, default=d.max_trace_size >> 20, metavar="MIB",
+                   help=f"largest trace file, in MiB (default {d.max_trace_size >> 20})")
 
 
 def limits_from(args) -> Limits:
     return Limits(max_statements=args.max_statements, max_call_depth=args.max_call_depth,
                   max_target_size=args.max_target_size, max_texture_size=args.max_texture_size,
-                  max_texture3d_size=args.max_texture3d_size)
+                  max_texture3d_size=args.max_texture3d_size,
+                  max_trace_size=args.max_trace_size << 20)
 
 
 def add_run_arguments(p: argparse.ArgumentParser) -> None:
@@ -60,7 +63,7 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--strict", action="store_true", help="API-level warnings become errors")
     p.add_argument("--precision", choices=("float32", "unorm8"), default="float32",
                    help="combiner arithmetic: float32 with a clamp per stage (default) or 8-bit fixed point")
-    p.add_argument("--backend", choices=("numpy", "gl"), default="numpy",
+    p.add_argument("--backend", choices=("numpy", "gl", "wine"), default="numpy",
                    help="the numpy reference pipeline (default) or the system's OpenGL")
     p.add_argument("--gl-platform", choices=("auto", "egl", "osmesa"), default="auto",
                    help="how the gl backend gets a context (default: EGL surfaceless, then OSMesa)")
@@ -88,12 +91,19 @@ def exists_or_report(path: str) -> bool:
     return True
 
 
-def load_or_report(path: str):
-    """Parse a trace; on error print the diagnostics and return None."""
+def load_or_report(path: str, strict: bool = False):
+    """Parse a trace (or import an apitrace capture, printing the import's warnings); on
+    error print the diagnostics and return None."""
     if not Path(path).is_file():
         print(f"tracevm: error: {path}: no such file", file=sys.stderr)
         return None
     try:
+        from .capture.container import is_capture
+        if is_capture(path):
+            trace = api.load_capture(path, strict=strict)
+            for w in trace.capture.warnings:
+                print(w.format(path), file=sys.stderr)
+            return trace
         return api.load(path)
     except TraceError as e:
         report(e)
@@ -136,6 +146,11 @@ def cmd_run(args) -> int:
     if not exists_or_report(args.trace):
         return 1
     trace = args.trace          # read and run statement by statement (tracevm.stream)
+    from .capture.container import is_capture
+    if is_capture(trace):       # an apitrace capture: imported in memory, its warnings shown
+        trace = load_or_report(args.trace, strict=args.strict)
+        if trace is None:
+            return 1
     out = Path(args.output) if args.output else None
     if out is not None and out.suffix.lower() not in (".png", ".gif", ".apng"):
         print(f"tracevm: error: -o {out}: the output must end in .png, .gif or .apng", file=sys.stderr)
@@ -178,7 +193,7 @@ def cmd_check(args) -> int:
             status = 1
             continue
         try:
-            diags = api.check_file(path)
+            diags = api.check_file(path, args.max_trace_size << 20)
         except TraceError as e:
             report(e)
             status = 1
@@ -208,9 +223,18 @@ def cmd_dump(args) -> int:
     return 0
 
 
+def _version() -> str:
+    try:
+        from importlib.metadata import version
+        return version("tracevm")
+    except Exception:  # a work tree that is not installed
+        return "0.1.0 (not installed)"
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="tracevm", description="Run Direct3D 6/7 and OpenGL 1.x fixed-function traces "
                 "through an exact software model of the 1998-2001 pipeline.")
+    p.add_argument("--version", action="version", version=f"tracevm {_version()}")
     sub = p.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     sub.required = True
 
@@ -228,28 +252,46 @@ def build_parser() -> argparse.ArgumentParser:
     c = sub.add_parser("check", help="parse and validate statically, without executing")
     c.add_argument("traces", nargs="+", metavar="TRACE")
     c.add_argument("--strict", action="store_true", help="warnings count as errors")
+    c.add_argument("--max-trace-size", type=int, default=Limits().max_trace_size >> 20, metavar="MIB",
+                   help=f"largest trace file, in MiB (default {Limits().max_trace_size >> 20})")
     c.set_defaults(func=cmd_check)
 
     d = sub.add_parser("dump", help="print the calls as executed (a replayable trace), or --state")
     d.add_argument("trace")
     add_run_arguments(d)
-    try:
+    if _WANTED in (None, "dump"):
         from .tools.statedump import add_dump_state_arguments
         add_dump_state_arguments(d)
-    except ImportError:  # pragma: no cover - the tools package ships with tracevm
-        pass
     d.set_defaults(func=cmd_dump)
+
+    im_help = "an apitrace capture as a tracevm trace (+ .npz arrays)"
+    if _WANTED in (None, "import"):
+        from .capture.command import add_import_arguments, cmd_import
+        im = sub.add_parser("import", help=im_help)
+        add_import_arguments(im)
+        im.set_defaults(func=cmd_import)
+    else:
+        sub.add_parser("import", help=im_help, add_help=False)   # listed, not loaded
 
     _add_tool(sub, "diff-state", "diff_state", "statedump", "compare two traces' states at matching draws")
     _add_tool(sub, "probe", "probe", "probe", "pixel history: every fragment that touched a pixel")
     _add_tool(sub, "explain", "explain", "explain", "the combiner program at a draw as equations and a picture")
     _add_tool(sub, "test", "test", "testrun", "run traces against their golden expectations")
     _add_tool(sub, "compare", "compare", "compare", "render with two backends and compare")
+    _add_tool(sub, "serve", "serve", "serve", "the browser workbench over a folder of traces")
     return p
+
+
+#: the command being parsed (``main`` sets it): only that tool's module is imported, so a
+#: ``run`` does not pay for loading every tool (start-up time)
+_WANTED: Optional[str] = None
 
 
 def _add_tool(sub, command: str, name: str, module: str, help_: str) -> None:
     import importlib
+    if _WANTED is not None and command != _WANTED:
+        sub.add_parser(command, help=help_, add_help=False)   # listed in --help, not loaded
+        return
     try:
         mod = importlib.import_module(f"tracevm.tools.{module}")
     except ImportError:  # pragma: no cover
@@ -263,8 +305,21 @@ def _add_tool(sub, command: str, name: str, module: str, help_: str) -> None:
     sp.set_defaults(func=handler)
 
 
+def _command_of(argv: list) -> Optional[str]:
+    for a in argv:
+        if not a.startswith("-"):
+            return a
+    return None
+
+
 def main(argv: Optional[list] = None) -> int:
-    parser = build_parser()
+    global _WANTED
+    argv = sys.argv[1:] if argv is None else list(argv)
+    _WANTED = _command_of(argv)
+    try:
+        parser = build_parser()
+    finally:
+        _WANTED = None
     args = parser.parse_args(argv)
     try:
         return args.func(args)

@@ -135,6 +135,9 @@ class Host:
         self.device = device
         self.limits = limits
         self.texture_count = 0
+        #: .npz contents held in memory (an imported capture run without writing files),
+        #: by the path a trace names; files opened from disk are cached here too
+        self.array_files: dict = {}
 
     def call(self, name: str, args: list, node):
         self.node = node
@@ -151,7 +154,11 @@ class Host:
         if not isinstance(p, str):
             raise self.fail("a file path must be a string")
         base = Path(self.node.span.file).parent
-        return (base / p) if not Path(p).is_absolute() else Path(p)
+        full = (base / p) if not Path(p).is_absolute() else Path(p)
+        from .. import confine
+        if confine.outside(full):
+            raise self.fail(f"cannot read '{p}': outside the served folder")
+        return full
 
     def _int(self, v, what="argument") -> int:
         v = deref(v)
@@ -199,8 +206,10 @@ class Host:
     def _texture(self, fmt: str, texels: np.ndarray, w: int, h: int) -> Texture:
         self.texture_count += 1
         level = decode_d3d(fmt, texels, w, h)
-        return Texture(levels=[level], base_format=D3D_FORMATS[fmt][1], format=fmt,
-                       name=f"texture #{self.texture_count}")
+        tex = Texture(levels=[level], base_format=D3D_FORMATS[fmt][1], format=fmt,
+                      name=f"texture #{self.texture_count}")
+        tex.packed[id(level)] = (level, np.asarray(texels, np.int64) & 0xFFFFFFFF)
+        return tex
 
     # ------------------------------------------------------------ frames and target
 
@@ -292,6 +301,7 @@ class Host:
             raise self.fail(f"mip level {k} of a {tex.width}x{tex.height} texture is {w}x{h}: "
                             f"it needs {w * h} texels, {len(vals)} given")
         lvl = decode_d3d(tex.format, vals.astype(np.int64), w, h)
+        tex.packed[id(lvl)] = (lvl, vals.astype(np.int64) & 0xFFFFFFFF)
         tex.levels = tex.levels[:k] + [lvl]
 
     def tvGenerateMipmaps(self, texture):
@@ -300,6 +310,29 @@ class Host:
 
     def tvImage(self, path):
         return Image(self._load_png(path))
+
+    def tvLoadArray(self, path, name):
+        name = deref(name)
+        if not isinstance(name, str):
+            raise self.fail("the array name must be a string")
+        key = deref(path)
+        arrays = self.array_files.get(key) if isinstance(key, str) else None
+        if arrays is None:
+            p = self._path(path)
+            try:
+                with np.load(p, allow_pickle=False) as z:
+                    arrays = {k: z[k] for k in z.files}
+            except FileNotFoundError:
+                raise self.fail(f"array file not found: {p}")
+            except (OSError, ValueError) as e:
+                raise self.fail(f"cannot read array file {p}: {e}")
+            self.array_files[key] = arrays
+        if name not in arrays:
+            raise self.fail(f"{key} has no array '{name}'")
+        a = arrays[name]
+        if a.dtype.kind not in "iuf":
+            raise self.fail(f"array '{name}' of {key} is not numeric ({a.dtype})")
+        return ArrayValue(a.reshape(-1))
 
     def tvImageSize(self, image, wref, href):
         img = self._obj(image, Image, "the image")
