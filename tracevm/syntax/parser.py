@@ -28,6 +28,7 @@ from lark.lark import PostLex
 
 from . import ast, numlist
 from ..errors import Span, TraceError, error
+from .. import inputs
 from .preprocess import (DEFINE_END, INCLUDE, IncludeContext, Source, directive_stage,
                          load_bytes, open_include, prepare_text)
 
@@ -1042,8 +1043,8 @@ def read_source(path: str | Path, max_size: Optional[int] = None) -> Source:
                         f"{max_size / 2**20:,.0f} MiB a run reads (its text is held while it "
                         f"runs); raise the limit with --max-trace-size")
     try:
-        data = p.read_bytes()
-        resolved = p.resolve()
+        data = inputs.read_bytes(p)
+        resolved = inputs.resolve(p)
     except FileNotFoundError:
         raise error(f"cannot open trace file '{name}': no such file") from None
     except IsADirectoryError:

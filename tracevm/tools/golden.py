@@ -24,17 +24,13 @@ the decoded pixels (:mod:`.imagecmp`) and keep a PNG only so a failure can show 
 from __future__ import annotations
 
 import argparse
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 import os
-import shutil
-import sys
-import time
 from typing import Optional
 
 import numpy as np
 
 from . import imagecmp
-from ..errors import TraceError
 
 EXPECTATIONS_NAME = "expectations.toml"
 GOLDEN_DIR = "golden"
@@ -153,6 +149,7 @@ class Expectations:
         except Exception as e:  # tomlkit raises its own ParseError subclasses
             raise ExpectationsError(f"{_rel(self.path)}: {e}") from None
         self.dirty = False
+        self.recorded: list = []  # (trace, key, mode, sha256) of every set_recorded call
         self._validate()
 
     @classmethod
@@ -287,8 +284,6 @@ class Expectations:
     def record(self, entry: Entry, image: np.ndarray) -> bool:
         """Store ``image`` as the new expectation of ``entry``: the golden PNG, and for
         ``exact`` the sha256. Returns True if anything changed."""
-        import tomlkit
-
         image = entry.view(image)
         digest = imagecmp.pixel_sha256(image)
         changed = False
@@ -302,23 +297,35 @@ class Expectations:
             os.makedirs(os.path.dirname(entry.golden), exist_ok=True)
             imagecmp.save_png(entry.golden, image, alpha=entry.alpha)
             changed = True
-        tbl = self.doc[entry.trace]
-        kind, idx = entry.key.split(".", 1)
+        if self.set_recorded(entry.trace, entry.key, entry.mode, digest):
+            changed = True
+        entry.sha256 = digest if entry.mode == "exact" else entry.sha256
+        return changed
+
+    def set_recorded(self, trace: str, key: str, mode: str, digest: str) -> bool:
+        """The file half of :meth:`record`: make sure ``trace``'s ``key`` entry exists and,
+        for ``exact``, holds ``digest``. Returns True if the sha256 changed. (Under
+        pytest-xdist the workers send these edits to the controller, the file's only
+        writer.)"""
+        import tomlkit
+
+        self.recorded.append((trace, key, mode, digest))
+        tbl = self.doc[trace]
+        kind, idx = key.split(".", 1)
         if kind not in tbl or idx not in tbl[kind]:
             it = tomlkit.inline_table()
-            it["mode"] = entry.mode
+            it["mode"] = mode
             if kind not in tbl:
                 tbl.add(tomlkit.key([kind, idx]), it)
             else:
                 tbl[kind][idx] = it
             self.dirty = True
         ent = tbl[kind][idx]
-        if entry.mode == "exact" and ent.get("sha256") != digest:
+        if mode == "exact" and ent.get("sha256") != digest:
             ent["sha256"] = digest
             self.dirty = True
-            changed = True
-        entry.sha256 = digest if entry.mode == "exact" else entry.sha256
-        return changed
+            return True
+        return False
 
     def save(self) -> None:
         if not self.dirty:
@@ -600,259 +607,13 @@ def discover(paths, add_missing: bool = False) -> tuple:
     return jobs, unlisted, problems
 
 
-# ---------------------------------------------------------------- progress
-
-
-class Progress:
-    """A progress bar on a terminal (traces done, and calls of the running trace);
-    otherwise one plain line per trace. Always a one-line summary at the end."""
-
-    def __init__(self, total: int, stream=None, tty: Optional[bool] = None, quiet: bool = False):
-        self.stream = stream or sys.stdout
-        self.total = total
-        self.done = 0
-        self.tty = self.stream.isatty() if tty is None else tty
-        self.quiet = quiet
-        self.current = ""
-        self._last = 0.0
-        self._width = 0
-
-    def _bar(self, calls: Optional[int] = None) -> None:
-        cols = shutil.get_terminal_size((80, 20)).columns
-        n = 24
-        filled = int(n * self.done / self.total) if self.total else n
-        extra = f" {calls} calls" if calls else ""
-        line = f"[{'#' * filled}{'.' * (n - filled)}] {self.done}/{self.total} {self.current}{extra}"
-        line = line[: max(cols - 1, 10)]
-        pad = max(self._width - len(line), 0)
-        self.stream.write("\r" + line + " " * pad)
-        self.stream.flush()
-        self._width = len(line)
-
-    def _clear(self) -> None:
-        if self._width:
-            self.stream.write("\r" + " " * self._width + "\r")
-            self._width = 0
-
-    def start(self, name: str) -> None:
-        self.current = name
-        if self.tty and not self.quiet:
-            self._bar()
-
-    def calls(self, n: int) -> None:
-        """Called by the observer; redraws at most 10 times a second."""
-        if not self.tty or self.quiet:
-            return
-        now = time.monotonic()
-        if now - self._last >= 0.1:
-            self._last = now
-            self._bar(n)
-
-    def finish_trace(self, line: str, details=(), important: bool = False) -> None:
-        self.done += 1
-        if self.tty:
-            self._clear()
-            if important:
-                self._lines(line, details)
-            if not self.quiet:
-                self._bar()
-        elif important or not self.quiet:
-            self._lines(line, details)
-        self.stream.flush()
-
-    def _lines(self, line, details) -> None:
-        self.stream.write(line + "\n")
-        for d in details:
-            for k, part in enumerate(d.splitlines() or [""]):
-                self.stream.write(("    " if k == 0 else "        ") + part + "\n")
-
-    def summary(self, line: str) -> None:
-        if self.tty:
-            self._clear()
-        self.stream.write(line + "\n")
-        self.stream.flush()
-
-
 # ---------------------------------------------------------------- the runner
 
 
-@dataclass
-class TestRun:
-    """Everything one ``tracevm test`` invocation produced."""
-
-    outcomes: list = field(default_factory=list)
-    unlisted: list = field(default_factory=list)
-    problems: list = field(default_factory=list)
-    report: Optional[str] = None
-    seconds: float = 0.0
-
-    def counts(self) -> dict:
-        c: dict = {}
-        for o in self.outcomes:
-            c[o.status] = c.get(o.status, 0) + 1
-        return c
-
-    @property
-    def ok(self) -> bool:
-        return not self.problems and not any(o.failed for o in self.outcomes)
-
-    def summary_line(self) -> str:
-        c = self.counts()
-        parts = []
-        for status, word in (("pass", "passed"), ("updated", "updated"), ("fail", "failed"),
-                             ("error", "errors"), ("skip", "skipped"),
-                             ("xfail", "broken (expected failure)"),
-                             ("xpass", "broken but passing")):
-            if c.get(status):
-                parts.append(f"{c[status]} {word}")
-        if self.problems:
-            parts.append(f"{len(self.problems)} problem(s)")
-        if not parts:
-            parts.append("nothing to test")
-        s = f"tracevm test: {', '.join(parts)} in {self.seconds:.2f} s"
-        if self.unlisted:
-            s += f" ({len(self.unlisted)} trace(s) without expectations not run)"
-        return s
-
-
-_STATUS_WORD = {"pass": "PASS", "fail": "FAIL", "error": "ERROR", "skip": "SKIP",
-                "xfail": "XFAIL", "xpass": "XPASS", "updated": "UPDATED"}
-
-
-def run_tests(paths, update: bool = False, add_missing: bool = False,
-              output: str = DEFAULT_OUTPUT, backend: Optional[str] = None,
-              size=None, stream=None, tty: Optional[bool] = None,
-              quiet: bool = False, keep_images: bool = False,
-              precision: Optional[str] = None) -> TestRun:
-    """Run every expectation under ``paths``; write failure images and ``index.html``
-    under ``output``. With ``update``, record the renders as the new expectations
-    (skip/broken entries are left alone) and rewrite the expectation files in place."""
-    from . import report
-
-    t0 = time.monotonic()
-    run = TestRun()
-    jobs, run.unlisted, run.problems = discover(paths, add_missing=add_missing and update)
-    prog = Progress(len(jobs), stream, tty, quiet)
-    for p in run.problems:
-        prog.summary(f"tracevm test: error: {p}")
-    touched = {}
-    for job in jobs:
-        name = _rel(os.path.join(job.expectations.folder, job.trace))
-        prog.start(name)
-        ts = time.monotonic()
-        outcomes = _run_job(job, update, backend, size, prog, precision)
-        dt = time.monotonic() - ts
-        for o in outcomes:
-            o.seconds = dt
-            if o.failed or keep_images and o.obtained is not None and o.status != "skip":
-                write_failure_images(output, o)
-        if update:
-            touched[job.expectations.folder] = job.expectations
-        run.outcomes.extend(outcomes)
-        worst = _worst(outcomes)
-        details = [f"{o.entry.key}: {_STATUS_WORD[o.status]} {o.message}".rstrip()
-                   for o in outcomes if o.status != "pass"]
-        prog.finish_trace(f"{_STATUS_WORD[worst]:7s} {name} ({dt:.2f} s)", details,
-                          important=worst in ("fail", "error", "xpass"))
-    for ex in touched.values():
-        ex.save()
-    run.seconds = time.monotonic() - t0
-    failures = [o for o in run.outcomes if o.failed]
-    index = os.path.join(output, "index.html")
-    if failures or (keep_images and run.outcomes):
-        run.report = report.write_report(output, run.outcomes, run.summary_line())
-    elif os.path.exists(index):
-        # A stale report from an earlier failing run would contradict this one.
-        run.report = report.write_report(output, run.outcomes, run.summary_line())
-    report.prune_stale(output, {o.entry.slug for o in run.outcomes if o.report_dir})
-    line = run.summary_line()
-    if run.report and failures:
-        line += f"; report: {_rel(run.report)}"
-    prog.summary(line)
-    return run
-
-
-def _worst(outcomes) -> str:
-    order = ["error", "fail", "xpass", "updated", "xfail", "skip", "pass"]
-    return min((o.status for o in outcomes), key=order.index, default="pass")
-
-
-def _run_job(job: Job, update: bool, backend, size, prog, precision=None) -> list:
-    ex = job.expectations
-    entries = job.entries
-    runnable = [e for e in entries if e.skip is None]
-    outs = [Outcome(e, "skip", e.skip) for e in entries if e.skip is not None]
-    if not runnable:
-        return outs
-    path = os.path.join(ex.folder, job.trace)
-    if not os.path.isfile(path):
-        return outs + [apply_labels(Outcome(e, "error", f"trace file {_rel(path)} not found"))
-                       for e in runnable]
-    opts = ex.options(job.trace)
-    try:
-        extra = {"precision": precision} if precision else {}
-        images = render_keys(path, [e.key for e in runnable], size=size or opts["size"],
-                             backend=backend or opts["backend"], on_progress=prog.calls, **extra)
-    except TraceError as e:
-        msg = "\n".join(d.format() for d in e.diagnostics) or str(e)
-        return outs + [apply_labels(Outcome(en, "error", msg)) for en in runnable]
-    except LookupError as e:
-        return outs + [apply_labels(Outcome(en, "error", str(e.args[0]))) for en in runnable]
-    for en in runnable:
-        img = images[en.key]
-        if update and en.broken is None:
-            changed = ex.record(en, img)
-            outs.append(Outcome(en, "updated" if changed else "pass",
-                                "recorded" if changed else "", obtained=img))
-            continue
-        outs.append(apply_labels(check_image(en, img)))
-    return outs
-
-
-# ---------------------------------------------------------------- command line
-
-
-def add_test_arguments(parser: argparse.ArgumentParser) -> None:
-    """Options of ``tracevm test``."""
-    parser.add_argument("paths", nargs="*", default=None, metavar="PATH",
-                        help="folders (with expectations.toml), trace files or "
-                             "expectations.toml files (default: traces/ if it exists, else .)")
-    parser.add_argument("--update", action="store_true",
-                        help="record the renders as the new expectations (sha256 and golden "
-                             "PNGs), keeping the files' comments and order")
-    parser.add_argument("--add", action="store_true",
-                        help="with --update: add a frame.last exact entry for traces that "
-                             "have none")
-    parser.add_argument("--output", "-O", default=DEFAULT_OUTPUT, metavar="DIR",
-                        help=f"where failure images and index.html go (default {DEFAULT_OUTPUT}/)")
-    parser.add_argument("--keep-images", action="store_true",
-                        help="write obtained/expected/diff images for every entry, not only failures")
-    add_run_options(parser)
-    parser.add_argument("--quiet", "-q", action="store_true",
-                        help="print only failures and the summary")
-
-
-def cmd_test(args: argparse.Namespace) -> int:
-    """``tracevm test``: 0 when every entry passes (skips and broken ones allowed), 1 on a
-    failure or a trace/expectations error, 2 on a bad size."""
-    paths = getattr(args, "paths", None) or (["traces"] if os.path.isdir("traces") else ["."])
-    try:
-        size = parse_size(getattr(args, "size", None))
-    except ValueError as e:
-        print(f"tracevm test: error: {e}", file=sys.stderr)
-        return 2
-    if getattr(args, "add", False) and not getattr(args, "update", False):
-        print("tracevm test: error: --add needs --update", file=sys.stderr)
-        return 2
-    try:
-        run = run_tests(paths, update=getattr(args, "update", False),
-                        add_missing=getattr(args, "add", False),
-                        output=getattr(args, "output", None) or DEFAULT_OUTPUT,
-                        backend=getattr(args, "backend", None), size=size,
-                        precision=getattr(args, "precision", None),
-                        quiet=getattr(args, "quiet", False),
-                        keep_images=getattr(args, "keep_images", False))
-    except ExpectationsError as e:
-        print(f"tracevm test: error: {e}", file=sys.stderr)
-        return 1
-    return 0 if run.ok else 1
+def __getattr__(name):
+    # The runner and its command line live in .testrun (which imports this module);
+    # they stay reachable here, where they were first documented.
+    if name in ("Progress", "TestRun", "run_tests", "add_test_arguments", "cmd_test"):
+        from . import testrun
+        return getattr(testrun, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
