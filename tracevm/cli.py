@@ -11,9 +11,20 @@ import sys
 from pathlib import Path
 from typing import Optional
 
-from . import api
 from .errors import Diagnostic, TraceError
-from .interp.interpreter import Limits
+from .interp.limits import Limits
+
+
+class _LazyApi:
+    """``tracevm.api``, imported when a command first needs it (``--help`` and
+    ``--version`` do not: start-up time)."""
+
+    def __getattr__(self, name):
+        from . import api as real
+        return getattr(real, name)
+
+
+api = _LazyApi()
 
 
 class _Parser(argparse.ArgumentParser):
@@ -305,11 +316,13 @@ def _add_tool(sub, command: str, name: str, module: str, help_: str) -> None:
     sp.set_defaults(func=handler)
 
 
-def _command_of(argv: list) -> Optional[str]:
+def _command_of(argv: list) -> str:
+    """The subcommand word of ``argv``; "" when there is none (``--help``, ``--version``):
+    then no tool module needs loading either."""
     for a in argv:
         if not a.startswith("-"):
             return a
-    return None
+    return ""
 
 
 def main(argv: Optional[list] = None) -> int:

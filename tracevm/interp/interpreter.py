@@ -17,17 +17,7 @@ from .values import (ArrayValue, Ref, cast_array, _FLOAT_TYPES, _SIGNED_INT, _UN
                      bits_float, cast_value, deref, float_bits, scalar_ctype, truthy, type_label)
 
 
-@dataclass
-class Limits:
-    """Run-time limits (contract §6); each has a command-line flag to raise it."""
-
-    max_statements: int = 10_000_000
-    max_call_depth: int = 200
-    max_target_size: int = 8192
-    max_texture_size: int = 8192
-    max_texture3d_size: int = 512
-    #: the largest trace file read (bytes): its text is held in memory while it runs
-    max_trace_size: int = 512 << 20
+from .limits import Limits  # noqa: F401  (re-exported: tracevm.interp.interpreter.Limits)
 
 
 class _Return(Exception):
