@@ -124,3 +124,30 @@ def test_a_long_number_list_is_not_a_long_statement():
     nested = ", ".join("{%d.5, 1.0}" % i for i in range(400_000))
     with pytest.raises(TraceError, match="a statement of more than 4 MiB"):
         parse_text(f"float w[][2] = {{ {nested} }};\n")
+
+
+@pytest.mark.parametrize("text", ["0", "7", "123456789012345678", "1.5", ".5", "5.", "1e3",
+                                  "2.5e-3", "1E+2", "0.0", "00", "010", "1.0f", "0x10", "1e999",
+                                  "9" * 19, "1.5e", "08"])
+def test_parse_number_fast_forms_agree_with_the_rules(text):
+    """parse_number's shortcut for plain decimals gives the general rules' value."""
+    from tracevm.syntax import parser as P
+    sp = Span("t", 1, 1, 1, 1)
+
+    def general(t):
+        saved = (P._PLAIN_INT, P._PLAIN_FLOAT)
+        import re
+        P._PLAIN_INT = P._PLAIN_FLOAT = re.compile(r"(?!)")
+        try:
+            return P.parse_number(t, sp)
+        except Exception as e:
+            return type(e)
+        finally:
+            P._PLAIN_INT, P._PLAIN_FLOAT = saved
+
+    try:
+        fast = P.parse_number(text, sp)
+    except Exception as e:
+        fast = type(e)
+    want = general(text)
+    assert fast == want and type(fast) is type(want)

@@ -514,8 +514,20 @@ def _int_in_range(value: int, text: str, span: Span) -> int:
     return value
 
 
+# The two commonest forms, decided by one expression each before the general rules below
+# (the same values: a plain decimal float is float(text), a plain decimal integer int(text)).
+_PLAIN_FLOAT = re.compile(r"(?:[0-9]+\.[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?\Z")
+_PLAIN_INT = re.compile(r"(?:[1-9][0-9]{0,17}|0)\Z")
+
+
 def parse_number(text: str, span: Span) -> Union[int, float]:
     """The value of a C number literal (C11 6.4.4.1 integers, 6.4.4.2 floats)."""
+    if _PLAIN_INT.match(text):
+        return int(text)
+    if _PLAIN_FLOAT.match(text):
+        value = float(text)
+        if not math.isinf(value):
+            return value
     m = _HEX_INT.match(text)
     if m:
         if not _INT_SUFFIX.match(m.group(2)):
