@@ -1,0 +1,119 @@
+"""Rasterization and per-fragment state: enables, blend, alpha and depth tests, masks,
+culling, shading, polygon mode, widths, clears, scissor and viewport (GL 1.5 §3, §4)."""
+from __future__ import annotations
+
+from ...spec import gl as spec
+from .common import (E, GLError, _BLEND, _FUNC, _TARGETS, _invalid_enum)
+
+
+class FragmentState:
+    """glEnable/glDisable and the rasterization and per-fragment calls."""
+
+    # ------------------------------------------------------------ enables
+
+    def _set_cap(self, cap, on: bool):
+        name = self._enum(cap, "capability")
+        if E(name) not in spec.ENABLE_CAPS:
+            raise _invalid_enum("capability for glEnable/glDisable", E(name))
+        if name in _TARGETS:
+            u = self.units[self.active]
+            (u.enables.add if on else u.enables.discard)(name)
+        else:
+            self.enables[name] = on
+
+    def glEnable(self, cap):
+        self._set_cap(cap, True)
+
+    def glDisable(self, cap):
+        self._set_cap(cap, False)
+
+    def glIsEnabled(self, cap):
+        name = self._enum(cap, "capability")
+        if name in _TARGETS:
+            return 1 if name in self.units[self.active].enables else 0
+        return 1 if self.enables.get(name) else 0
+
+    # ------------------------------------------------------------ simple raster state
+
+    def glBlendFunc(self, s, d):
+        s = self._enum(s, "source blend factor", set(_BLEND))
+        d = self._enum(d, "destination blend factor", set(_BLEND) - {"GL_SRC_ALPHA_SATURATE"})
+        self.blend = (s, d)
+
+    def glBlendColor(self, r, g, b, a):
+        self.blend_color = tuple(min(max(self.num(x), 0.0), 1.0) for x in (r, g, b, a))
+
+    def glAlphaFunc(self, func, ref):
+        f = self._enum(func, "alpha function", set(_FUNC))
+        self.alpha_func = (f, min(max(self.num(ref), 0.0), 1.0))
+
+    def glDepthFunc(self, func):
+        self.depth_func = self._enum(func, "depth function", set(_FUNC))
+
+    def glDepthMask(self, flag):
+        self.depth_mask = bool(self.int_(flag))
+
+    def glDepthRange(self, n, f):
+        self.depth_range = (min(max(self.num(n), 0.0), 1.0), min(max(self.num(f), 0.0), 1.0))
+
+    def glColorMask(self, r, g, b, a):
+        self.color_mask = tuple(bool(self.int_(x)) for x in (r, g, b, a))
+
+    def glCullFace(self, mode):
+        self.cull_face = self._enum(mode, "cull face", {"GL_FRONT", "GL_BACK", "GL_FRONT_AND_BACK"})
+
+    def glFrontFace(self, mode):
+        self.front_face = self._enum(mode, "front face", {"GL_CW", "GL_CCW"})
+
+    def glShadeModel(self, mode):
+        self.shade_model = self._enum(mode, "shade model", {"GL_FLAT", "GL_SMOOTH"})
+
+    def glPolygonMode(self, face, mode):
+        self._enum(face, "face", {"GL_FRONT", "GL_BACK", "GL_FRONT_AND_BACK"})
+        self.polygon_mode = self._enum(mode, "polygon mode", {"GL_POINT", "GL_LINE", "GL_FILL"})
+
+    def glLineWidth(self, w):
+        w = self.num(w)
+        if w <= 0:
+            raise GLError("GL_INVALID_VALUE", "line width must be positive")
+        self.line_width = w
+
+    def glPointSize(self, s):
+        s = self.num(s)
+        if s <= 0:
+            raise GLError("GL_INVALID_VALUE", "point size must be positive")
+        self.point_size = s
+
+    def glClearColor(self, r, g, b, a):
+        self.clear_color = tuple(min(max(self.num(x), 0.0), 1.0) for x in (r, g, b, a))
+
+    def glClearDepth(self, d):
+        self.clear_depth = min(max(self.num(d), 0.0), 1.0)
+
+    def glScissor(self, x, y, w, h):
+        w, h = self.int_(w), self.int_(h)
+        if w < 0 or h < 0:
+            raise GLError("GL_INVALID_VALUE", "scissor width and height must not be negative")
+        self.scissor = (self.int_(x), self.int_(y), w, h)
+
+    def glClear(self, mask):
+        mask = self.int_(mask, "mask")
+        known = E("GL_COLOR_BUFFER_BIT") | E("GL_DEPTH_BUFFER_BIT") | E("GL_STENCIL_BUFFER_BIT") | E("GL_ACCUM_BUFFER_BIT")
+        if mask & ~known:
+            raise GLError("GL_INVALID_VALUE", f"0x{mask:X} holds bits glClear does not know")
+        col = self.clear_color if mask & E("GL_COLOR_BUFFER_BIT") else None
+        dep = self.clear_depth if mask & E("GL_DEPTH_BUFFER_BIT") else None
+        if col is None and dep is None:
+            return
+        rect = None
+        if self.enables.get("GL_SCISSOR_TEST") and self.scissor is not None:
+            x, y, w, h = self.scissor
+            # window y (up) -> screen rows (down)
+            rect = (x, self.height - (y + h), x + w, self.height - y)
+        self.backend.clear(col, dep, rect)
+
+    def glViewport(self, x, y, w, h):
+        w, h = self.int_(w), self.int_(h)
+        if w < 0 or h < 0:
+            raise GLError("GL_INVALID_VALUE", "viewport width and height must not be negative")
+        self.viewport = (self.int_(x), self.int_(y), w, h)

@@ -1,0 +1,303 @@
+"""Texture objects: names, binding, parameters, images and their conversion to texels
+(GL 1.5 §3.8), and the per-unit texture a draw samples."""
+from __future__ import annotations
+
+from typing import Optional
+
+import numpy as np
+
+from ...spec import gl as spec
+from ...interp.values import ArrayValue, Ref, deref, flatten
+from ...pipeline.drawcall import TextureUnit
+from ...texture.texture import Texture, expand_gl, generate_mipmaps
+from .common import (GLError, N, TexObject, _MIN, _PIXFMT, _TARGETS, _WRAP, _invalid_enum,
+                     _store_precision)
+
+
+class TextureState:
+    """The texture-object calls."""
+
+    # ------------------------------------------------------------ textures
+
+    def glGenTextures(self, n, out):
+        n = self.int_(n, "n")
+        if n < 0:
+            raise GLError("GL_INVALID_VALUE", "n must not be negative")
+        names = []
+        for _ in range(n):
+            while self.next_texture in self.textures:
+                self.next_texture += 1
+            names.append(self.next_texture)
+            self.textures[self.next_texture] = TexObject(self.next_texture)
+            self.next_texture += 1
+        if isinstance(out, Ref) and n == 1:
+            out.set(names[0])
+        elif isinstance(deref(out), ArrayValue):
+            arr = deref(out)
+            if len(arr) < n:
+                raise self.fail(f"the array for {n} texture names holds {len(arr)}")
+            for i, nm in enumerate(names):
+                arr.set(i, nm)
+        elif isinstance(out, Ref):
+            out.set(ArrayValue(names))
+        else:
+            raise self.fail("glGenTextures needs &variable or an array for the names")
+
+    def glDeleteTextures(self, n, names):
+        n = self.int_(n, "n")
+        v = deref(names)
+        vals = [int(x) for x in flatten(v)][:n] if isinstance(v, ArrayValue) else [self.int_(v)]
+        for nm in vals:
+            if nm in self.textures:
+                del self.textures[nm]
+                for u in self.units:
+                    for t, b in list(u.bindings.items()):
+                        if b == nm:
+                            u.bindings[t] = 0
+
+    def glIsTexture(self, name):
+        return 1 if self.int_(name) in self.textures and self.textures[self.int_(name)].target else 0
+
+    def glBindTexture(self, target, name):
+        t = self._enum(target, "texture target", set(_TARGETS))
+        nm = self.int_(name, "texture")
+        if nm != 0:
+            obj = self.textures.get(nm)
+            if obj is None:
+                # Names glGenTextures never returned bind as GL 1.x allows: create the object.
+                obj = self.textures[nm] = TexObject(nm)
+            if obj.target is None:
+                obj.target = t
+            elif obj.target != t:
+                raise GLError("GL_INVALID_OPERATION", f"texture {nm} is a {obj.target} texture, not {t}")
+        self.units[self.active].bindings[t] = nm
+
+    def _texparam_target(self, target) -> TexObject:
+        t = self._enum(target, "texture target", set(_TARGETS))
+        return self._texture_for(self.units[self.active], t)
+
+    def _texparam(self, target, pname, values: list):
+        obj = self._texparam_target(target)
+        name = self._enum(pname, "texture parameter", set(spec.TEXPARAM_BY_NAME))
+        sd = spec.TEXPARAM_BY_NAME[name]
+        legal = sd.legal
+        if name == "GL_TEXTURE_BORDER_COLOR":
+            if len(values) < 4:
+                raise self.fail("GL_TEXTURE_BORDER_COLOR needs 4 values")
+            obj.params[sd.name] = tuple(min(max(float(v), 0.0), 1.0) for v in values[:4])
+        elif legal is not None:
+            v = int(values[0])
+            if v not in legal:
+                raise _invalid_enum(f"value for {name}", v)
+            obj.params[sd.name] = v
+        else:
+            v = float(values[0])
+            if name in ("GL_TEXTURE_BASE_LEVEL", "GL_TEXTURE_MAX_LEVEL") and v < 0:
+                raise GLError("GL_INVALID_VALUE", f"{name} must not be negative")
+            obj.params[sd.name] = v
+        obj._cache = None
+
+    def glTexParameteri(self, target, pname, param):
+        self._texparam(target, pname, [self.num(param)])
+
+    glTexParameterf = glTexParameteri
+
+    def glTexParameteriv(self, target, pname, params):
+        self._texparam(target, pname, self.floats(params))
+
+    def glTexParameterfv(self, target, pname, params):
+        self._texparam(target, pname, self.floats(params))
+
+    def _pixels_to_rgba(self, pixels, width, height, depth, fmt: str, type_: str, signed_ok: bool):
+        """Client pixels -> (4, d, h, w) R, G, B, A floats (GL 1.5 §3.6.4 conversion,
+        table 3.15 component assignment); rows bottom to top as given."""
+        comps = _PIXFMT[fmt]
+        nc = {"RGBA": 4, "BGRA": 4, "RGB": 3, "BGR": 3, "LA": 2, "DUDV": 2}.get(comps, 1)
+        p = deref(pixels)
+        count = width * height * depth
+        if isinstance(p, (int, float)) and p == 0 or p is None:
+            raw = np.zeros((count, nc))
+            from_image = False
+        elif hasattr(p, "rgba"):
+            img = p.gl_components(comps) if hasattr(p, "gl_components") else None
+            raw = img
+            if raw.shape[0] != count:
+                raise GLError("GL_INVALID_VALUE", f"the image holds {raw.shape[0]} pixels, the call says {width}x{height}"
+                              + (f"x{depth}" if depth > 1 else ""))
+            from_image = True
+        elif isinstance(p, ArrayValue):
+            flat = p.to_numpy(np.float64)
+            if len(flat) != count * nc:
+                raise GLError("GL_INVALID_VALUE", f"pixels holds {len(flat)} values; {width}x{height}"
+                              + (f"x{depth}" if depth > 1 else "") + f" {fmt} needs {count * nc}")
+            raw = flat.reshape(count, nc)
+            from_image = False
+        else:
+            raise self.fail("pixels must be a brace list, an array, NULL or tvImage(...)")
+        if not from_image:
+            if type_ == "GL_UNSIGNED_BYTE":
+                raw = raw / 255.0
+            elif type_ == "GL_BYTE":
+                raw = (2 * raw + 1) / 255.0  # GL 1.5 table 2.9: signed byte -> [-1, 1]
+            elif type_ == "GL_UNSIGNED_SHORT":
+                raw = raw / 65535.0
+            elif type_ == "GL_SHORT":
+                raw = (2 * raw + 1) / 65535.0
+            elif type_ == "GL_FLOAT":
+                raw = raw.astype(np.float64)
+        if not signed_ok:
+            raw = np.clip(raw, 0.0, 1.0)
+        n = count
+        r = np.zeros(n)
+        g = np.zeros(n)
+        b = np.zeros(n)
+        a = np.ones(n)
+        if comps == "RGBA":
+            r, g, b, a = raw.T
+        elif comps == "BGRA":
+            b, g, r, a = raw.T
+        elif comps == "RGB":
+            r, g, b = raw.T
+        elif comps == "BGR":
+            b, g, r = raw.T
+        elif comps == "A":
+            a = raw[:, 0]
+        elif comps == "L":
+            r = g = b = raw[:, 0]
+        elif comps == "LA":
+            r = g = b = raw[:, 0]
+            a = raw[:, 1]
+        elif comps == "R":
+            r = raw[:, 0]
+        elif comps == "G":
+            g = raw[:, 0]
+        elif comps == "B":
+            b = raw[:, 0]
+        elif comps == "DUDV":
+            r, g = raw.T
+        rgba = np.stack([r, g, b, a]).reshape(4, depth, height, width)
+        return rgba
+
+    def _tex_image(self, target_names, dims, target, level, internalformat, width, height, depth,
+                   border, fmt, type_, pixels):
+        t = self._enum(target, "texture target", target_names)
+        level = self.int_(level, "level")
+        ifmt = self.int_(internalformat, "internalformat")
+        base = spec.INTERNAL_FORMATS.get(ifmt)
+        if base is None:
+            raise _invalid_enum("internal format", ifmt)
+        fmt_name = self._enum(fmt, "pixel format", set(_PIXFMT))
+        type_name = self._enum(type_, "pixel type", {"GL_UNSIGNED_BYTE", "GL_BYTE", "GL_FLOAT",
+                                                     "GL_UNSIGNED_SHORT", "GL_SHORT"})
+        w, h, d = self.int_(width), self.int_(height), self.int_(depth)
+        if self.int_(border) != 0:
+            raise GLError("GL_INVALID_VALUE", "texture borders are not supported (border must be 0)")
+        limit = self.limits.max_texture3d_size if dims == 3 else self.limits.max_texture_size
+        if max(w, h, d) > limit:
+            raise self.fail(f"texture size {w}x{h}" + (f"x{d}" if dims == 3 else "") +
+                            f" exceeds the limit of {limit} (raise it with "
+                            f"{'--max-texture3d-size' if dims == 3 else '--max-texture-size'})")
+        if level < 0 or w < 0 or h < 0 or d < 0:
+            raise GLError("GL_INVALID_VALUE", "level and sizes must not be negative")
+        for s in (w, h, d):
+            if s & (s - 1):
+                # GL 1.x needs power-of-two sizes (GL 1.5 §3.8.1).
+                raise GLError("GL_INVALID_VALUE", f"{s} is not a power of two (GL 1.x textures)")
+        if (base == "dudv") != (fmt_name == "GL_DUDV_ATI"):
+            raise GLError("GL_INVALID_OPERATION", "GL_DUDV_ATI data goes with a DUDV internal format")
+        rgba = self._pixels_to_rgba(pixels, w, h, d, fmt_name, type_name, signed_ok=base == "dudv")
+        obj = self._texture_for(self.units[self.active], t)
+        obj.target = obj.target or t
+        obj.levels[level] = (_store_precision(rgba, base, N(ifmt)), base, N(ifmt) or str(ifmt))
+        if level == 0 and obj.params.get("GL_GENERATE_MIPMAP"):
+            obj.levels = {0: obj.levels[0]}
+        obj._cache = None
+
+    def glTexImage2D(self, target, level, internalformat, width, height, border, fmt, type_, pixels):
+        self._tex_image({"GL_TEXTURE_2D"}, 2, target, level, internalformat, width, height, 1,
+                        border, fmt, type_, pixels)
+
+    def glTexImage3D(self, target, level, internalformat, width, height, depth, border, fmt, type_, pixels):
+        self._tex_image({"GL_TEXTURE_3D"}, 3, target, level, internalformat, width, height, depth,
+                        border, fmt, type_, pixels)
+
+    def glTexSubImage2D(self, target, level, x, y, width, height, fmt, type_, pixels):
+        t = self._enum(target, "texture target", {"GL_TEXTURE_2D"})
+        obj = self._texture_for(self.units[self.active], t)
+        level = self.int_(level)
+        if level not in obj.levels:
+            raise GLError("GL_INVALID_OPERATION", f"level {level} has no image to update")
+        rgba, base, fname = obj.levels[level]
+        x, y, w, h = self.int_(x), self.int_(y), self.int_(width), self.int_(height)
+        if x < 0 or y < 0 or x + w > rgba.shape[3] or y + h > rgba.shape[2]:
+            raise GLError("GL_INVALID_VALUE", "the sub-image lies outside the texture")
+        sub = self._pixels_to_rgba(pixels, w, h, 1, self._enum(fmt, "pixel format", set(_PIXFMT)),
+                                   self._enum(type_, "pixel type", {"GL_UNSIGNED_BYTE", "GL_BYTE", "GL_FLOAT"}),
+                                   signed_ok=base == "dudv")
+        rgba = rgba.copy()
+        rgba[:, :, y:y + h, x:x + w] = sub
+        obj.levels[level] = (rgba, base, fname)
+        obj._cache = None
+
+    def _param(self, obj: TexObject, name: str):
+        if name in obj.params:
+            return obj.params[name]
+        return spec.TEXPARAM_BY_NAME[name].default
+
+    def _resolve_texture(self, obj: TexObject) -> Optional[Texture]:
+        """The Texture of a complete object, or None (GL 1.5 §3.8.10 completeness)."""
+        if obj._cache is not None:
+            return obj._cache[0]
+        tex = None
+        if 0 in obj.levels:
+            rgba0, base, fname = obj.levels[0]
+            minf = N(self._param(obj, "GL_TEXTURE_MIN_FILTER"))
+            mipmapped = _MIN.get(minf, ("linear", "none"))[1] != "none"
+            if obj.params.get("GL_GENERATE_MIPMAP") and len(obj.levels) == 1:
+                chain = generate_mipmaps(rgba0)
+            else:
+                chain = [rgba0]
+                c = rgba0
+                while max(c.shape[1:]) > 1:
+                    nxt = obj.levels.get(len(chain))
+                    want = tuple(max(s // 2, 1) for s in c.shape[1:])
+                    if nxt is None or nxt[0].shape[1:] != want or nxt[1] != base:
+                        break
+                    chain.append(nxt[0])
+                    c = nxt[0]
+                complete = max(c.shape[1:]) == 1
+                if mipmapped and not complete:
+                    obj._cache = (None,)
+                    return None
+            levels = [expand_gl(base, lv) for lv in chain]
+            tex = Texture(levels=levels, base_format=base, target="3d" if obj.target == "GL_TEXTURE_3D" else "2d",
+                          format=fname, name=f"GL texture {obj.name}")
+        obj._cache = (tex,)
+        return tex
+
+    # ------------------------------------------------------------ the texture of a unit at a draw
+
+    def _unit_state(self, i: int):
+        u = self.units[i]
+        # Priority among enabled targets: cube map > 3D > 2D > 1D (GL 1.5 §3.8.15).
+        for t in ("GL_TEXTURE_CUBE_MAP", "GL_TEXTURE_3D", "GL_TEXTURE_2D", "GL_TEXTURE_1D"):
+            if t in u.enables:
+                if t in ("GL_TEXTURE_CUBE_MAP", "GL_TEXTURE_1D"):
+                    self.warn(f"unit {i}: {t} is not modelled; the unit is treated as disabled")
+                    return None, None, None
+                obj = self._texture_for(u, t)
+                return t, obj, self._resolve_texture(obj)
+        return None, None, None
+
+    def _texture_unit(self, i: int, obj: TexObject, tex: Texture) -> TextureUnit:
+        u = self.units[i]
+        minf, mipf = _MIN.get(N(self._param(obj, "GL_TEXTURE_MIN_FILTER")), ("linear", "none"))
+        magf = "nearest" if N(self._param(obj, "GL_TEXTURE_MAG_FILTER")) == "GL_NEAREST" else "linear"
+        wrap = tuple(_WRAP.get(N(self._param(obj, p)), "wrap")
+                     for p in ("GL_TEXTURE_WRAP_S", "GL_TEXTURE_WRAP_T", "GL_TEXTURE_WRAP_R"))
+        return TextureUnit(texture=tex, target=tex.target, coord_set=i, min_filter=minf,
+                           mag_filter=magf, mip_filter=mipf, address=wrap,
+                           border_color=tuple(self._param(obj, "GL_TEXTURE_BORDER_COLOR")),
+                           lod_bias=u.lod_bias + float(self._param(obj, "GL_TEXTURE_LOD_BIAS")),
+                           base_level=int(self._param(obj, "GL_TEXTURE_BASE_LEVEL")),
+                           max_level=int(self._param(obj, "GL_TEXTURE_MAX_LEVEL")))
