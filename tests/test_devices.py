@@ -497,7 +497,7 @@ def test_every_unmodelled_d3d_render_state_warns_once():
     # default warns once (an error with --strict), the default itself never does
     from tracevm.spec import d3d as dspec
     rows = [sd for sd in dspec.RENDER_STATES.values() if sd.unmodelled]
-    assert {"D3DRENDERSTATE_FOGENABLE", "D3DRENDERSTATE_STENCILENABLE",
+    assert {"D3DRENDERSTATE_STENCILENABLE",
             "D3DRENDERSTATE_WRAP0", "D3DRENDERSTATE_TEXTUREPERSPECTIVE"} <= {sd.name for sd in rows}
     for sd in rows:
         v = _non_default(sd)
@@ -511,6 +511,8 @@ def test_every_unmodelled_d3d_render_state_warns_once():
             run(src, strict=True)
     # a modelled state leaves no warning
     _, res = run("pd3dDevice->SetRenderState(D3DRENDERSTATE_ALPHABLENDENABLE, TRUE);\n")
+    assert not res.warnings
+    _, res = run("pd3dDevice->SetRenderState(D3DRENDERSTATE_FOGENABLE, TRUE);\n")
     assert not res.warnings
 
 

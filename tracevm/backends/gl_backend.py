@@ -356,6 +356,7 @@ class GLBackend(Backend):
         self._raster(call)
         self._lighting(call)
         self._arrays(call)
+        self._fog(call)
         self._check("draw state", call)
         mode = self._e(_PRIMS[call.primitive])
         if call.indices is None:
@@ -470,7 +471,6 @@ class GLBackend(Backend):
         GL.glLineWidth(float(r.line_width))
         GL.glPointSize(float(r.point_size))
         GL.glDisable(GL.GL_SCISSOR_TEST)
-        GL.glDisable(GL.GL_FOG)
         color_sum = call.program.specular_add if call.api == "d3d" else bool(
             call.raw_state.get("color_sum", call.program.specular_add))
         if color_sum:
@@ -618,6 +618,62 @@ class GLBackend(Backend):
             GL.glEnableClientState(GL.GL_TEXTURE_COORD_ARRAY)
             GL.glTexCoordPointer(4, GL.GL_FLOAT, 0, tc)
         GL.glClientActiveTexture(GL.GL_TEXTURE0)
+
+    # -- fog
+    def _fog(self, call: DrawCall) -> None:
+        """GL fog as the trace set it; D3D fog through GL's fog coordinate: a D3D factor
+        (the specular alpha, or the vertex fog the reference vertex stage computes) becomes
+        the coordinate of a LINEAR fog with start 1 and end 0, so f = c; table fog on w
+        becomes a coordinate of w (perspective-correct interpolation of w gives the true w
+        at every fragment); table fog on z needs a z that is linear on screen, which only an
+        affine projection (w the same at every vertex) gives."""
+        GL = self.GL
+        fog = getattr(call, "fog", None)
+        if fog is None or not fog.enabled:
+            GL.glDisable(GL.GL_FOG)
+            GL.glDisableClientState(GL.GL_FOG_COORD_ARRAY)
+            return
+        from ..pipeline import fog as fogmod
+        from ..pipeline.vertex import clip_positions, vertex_colors
+        modes = {"linear": GL.GL_LINEAR, "exp": GL.GL_EXP, "exp2": GL.GL_EXP2}
+        mode, start, end = modes[fog.mode], float(fog.start), float(fog.end)
+        coord = None
+        v = call.vertices
+        if fog.source == "coord":
+            coord = np.zeros(v.count) if v.fog_coord is None else np.asarray(v.fog_coord, np.float64)
+        elif fog.source in ("specular", "vertex"):
+            _, sec, _, _ = vertex_colors(v, call.vertex_state)
+            sec = np.array(sec, np.float64)
+            coord = fogmod.vertex_values(v, call.vertex_state, fog, sec)
+            mode, start, end = GL.GL_LINEAR, 1.0, 0.0
+        elif fog.source == "w":
+            coord = clip_positions(v, call.vertex_state)[:, 3]
+        elif fog.source == "z":
+            clip = clip_positions(v, call.vertex_state)
+            if not np.all(clip[:, 3] == clip[0, 3]):
+                self._fail("D3D z-based table fog under a perspective projection: GL has no "
+                           "fog coordinate linear in screen space", call)
+            if v.pretransformed:
+                coord = np.asarray(v.position[:, 2], np.float64)
+            else:
+                zmin, zmax = call.vertex_state.viewport[4:6]
+                coord = zmin + (clip[:, 2] / clip[:, 3]) * (zmax - zmin)
+        GL.glEnable(GL.GL_FOG)
+        GL.glFogi(GL.GL_FOG_MODE, mode)
+        GL.glFogf(GL.GL_FOG_START, start)
+        GL.glFogf(GL.GL_FOG_END, end)
+        GL.glFogf(GL.GL_FOG_DENSITY, float(fog.density))
+        GL.glFogfv(GL.GL_FOG_COLOR, [float(c) for c in fog.color] + [0.0])
+        GL.glHint(GL.GL_FOG_HINT, GL.GL_NICEST)
+        if coord is None:
+            GL.glFogi(GL.GL_FOG_COORD_SRC, GL.GL_FRAGMENT_DEPTH)
+            GL.glDisableClientState(GL.GL_FOG_COORD_ARRAY)
+            return
+        arr = np.ascontiguousarray(coord, np.float32)
+        self._keep.append(arr)
+        GL.glFogi(GL.GL_FOG_COORD_SRC, GL.GL_FOG_COORD)
+        GL.glEnableClientState(GL.GL_FOG_COORD_ARRAY)
+        GL.glFogCoordPointer(GL.GL_FLOAT, 0, arr)
 
     def _d3d_lit_colors(self, call: DrawCall):
         """D3D lighting is not GL's model (no D3D light range, different spot falloff, DX6's

@@ -14,7 +14,7 @@ import numpy as np
 
 from ..combiner.lower_d3d import lower_d3d
 from ..interp.values import ArrayValue, Ref, bits_float, deref, float_bits, flatten
-from ..pipeline.drawcall import (D3DLight, D3DMaterial, DrawCall, Lighting, RasterState,
+from ..pipeline.drawcall import (D3DLight, D3DMaterial, DrawCall, Fog, Lighting, RasterState,
                                  TextureUnit, Vertices, VertexState)
 from ..spec import d3d as spec
 from ..spec import enums
@@ -70,6 +70,7 @@ class D3DDevice(Device):
         self.material = D3DMaterial()
         self.viewport = None
         self.in_scene = False
+        self.light_states: dict[int, int] = {}
         super().__init__(backend, **kw)
         self.on_resize()
 
@@ -164,6 +165,58 @@ class D3DDevice(Device):
             self._warn_once(sd.name, f"tracevm does not model {sd.unmodelled}; "
                                      f"{sd.name} = {v} is ignored")
         return self._ok()
+
+    def SetLightState(self, state, value):
+        """DX6 light states: the fog ones, AMBIENT and COLORVERTEX are the DX7 render states
+        of those names (spec.LIGHT_STATES); MATERIAL and COLORMODEL are kept as given."""
+        state = self.int_(state, "state")
+        row = spec.LIGHT_STATES.get(state)
+        if row is None:
+            return self._invalid(f"unknown light state {state}")
+        rs_name, typ = row
+        if rs_name is None:
+            self.light_states[state] = self.int_(value, "value")
+            return self._ok()
+        return self.SetRenderState(E(rs_name), value)
+
+    def GetLightState(self, state, out):
+        state = self.int_(state, "state")
+        row = spec.LIGHT_STATES.get(state)
+        if row is None:
+            return self._invalid(f"unknown light state {state}")
+        if row[0] is None:
+            self.out(out, self.light_states.get(state, 0))
+            return self._ok()
+        return self.GetRenderState(E(row[0]), out)
+
+    def _fog(self, pretransformed: bool, proj: np.ndarray) -> Fog:
+        """The fog of a draw from the render states (DX7 "Fog"; semantics in
+        pipeline/fog.py). FOGTABLEMODE other than NONE selects pixel fog, which takes the
+        eye-relative depth w when the projection's fourth column is not (0, 0, 0, 1) and the
+        window z otherwise (DX7 "Eye-Relative vs. Z-Based Depth": tracevm is a device with
+        D3DPRASTERCAPS_WFOG, as the hardware of the era was). Otherwise vertex fog:
+        FOGVERTEXMODE (DX6: D3DLIGHTSTATE_FOGMODE) computes the factor per vertex of an
+        untransformed vertex from the camera-space z (or, with RANGEFOGENABLE, the distance
+        to the eye); with FOGVERTEXMODE NONE, or an XYZRHW vertex, the factor is the vertex's
+        specular alpha."""
+        rs = self._rs
+        if not rs("D3DRENDERSTATE_FOGENABLE"):
+            return Fog(enabled=False)
+        modes = {"D3DFOG_LINEAR": "linear", "D3DFOG_EXP": "exp", "D3DFOG_EXP2": "exp2"}
+        table = enums.name_of("D3DFOG", rs("D3DRENDERSTATE_FOGTABLEMODE"))
+        vert = enums.name_of("D3DFOG", rs("D3DRENDERSTATE_FOGVERTEXMODE"))
+        if table in modes:
+            affine = bool(np.array_equal(proj[:, 3], [0.0, 0.0, 0.0, 1.0]))
+            mode, source = modes[table], ("z" if affine else "w")
+        elif vert in modes and not pretransformed:
+            mode, source = modes[vert], "vertex"
+        else:
+            mode, source = "linear", "specular"
+        c = d3dcolor(int(rs("D3DRENDERSTATE_FOGCOLOR") or 0))
+        return Fog(enabled=True, mode=mode, start=float(rs("D3DRENDERSTATE_FOGSTART")),
+                   end=float(rs("D3DRENDERSTATE_FOGEND")),
+                   density=float(rs("D3DRENDERSTATE_FOGDENSITY")), color=tuple(c[:3]),
+                   source=source, range=bool(rs("D3DRENDERSTATE_RANGEFOGENABLE")))
 
     def _apply_texturemapblend(self, mode: int) -> None:
         """DX5 TEXTUREMAPBLEND expressed as stage-0 states, as DX6 drivers and Wine's
@@ -476,6 +529,7 @@ class D3DDevice(Device):
                             {sd.name: self.render_states.get(sd.value) for sd in spec.RENDER_STATES.values()})
         return DrawCall(primitive=prim, vertices=verts, indices=indices, vertex_state=vs,
                         raster=self._raster(), units=units, program=program, api="d3d",
+                        fog=self._fog(pretransformed, proj),
                         raw_state={"stages": [dict(s) for s in self.stage_states],
                                    "render": {sd.name: self.render_states.get(sd.value)
                                               for sd in spec.RENDER_STATES.values()}})

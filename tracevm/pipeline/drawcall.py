@@ -38,6 +38,7 @@ class Vertices:
         (0, 0, 0, 1).
     has_color / has_specular / has_normal: what the vertex format supplied (the D3D
         lighting rule and GL colour material need to know).
+    fog_coord: (n,) float64 GL fog coordinates (glFogCoord / FOG_COORD_ARRAY), or None.
     """
 
     position: np.ndarray
@@ -49,6 +50,7 @@ class Vertices:
     has_color: bool = True
     has_specular: bool = False
     has_normal: bool = False
+    fog_coord: Optional[np.ndarray] = None
 
     @property
     def count(self) -> int:
@@ -201,6 +203,37 @@ class RasterState:
 
 
 @dataclass
+class Fog:
+    """Fog of a draw, both APIs (GL 1.5 §3.10; DX7 "Fog"), applied to the combiner's RGB
+    after the colour sum and before the alpha test: ``C' = f C + (1 - f) fog_color``.
+
+    mode: "linear" (f = (end - c) / (end - start)), "exp" (f = exp(-density c)), "exp2"
+        (f = exp(-(density c)^2)); f is clamped to [0, 1].
+    source: where the per-fragment c (or f) comes from --
+        "eye":      GL FRAGMENT_DEPTH: c = |z_e| per vertex, interpolated (GL allows the
+                    |z_e| approximation of the eye distance; Mesa's fixed-function vertex
+                    program computes exactly that, NV_fog_distance's EYE_PLANE_ABSOLUTE);
+        "coord":    GL FOG_COORD: c = the vertex fog coordinate, interpolated;
+        "specular": D3D vertex fog: f itself = the specular alpha, interpolated;
+        "vertex":   D3D vertex fog computed by the pipeline: f per vertex from the camera-
+                    space depth z (or, with ``range``, the distance to the eye), then
+                    interpolated as the specular alpha it is stored in;
+        "z" / "w":  D3D table (pixel) fog from the fragment's window z in [0, 1], or its
+                    eye-relative depth w = 1 / (1/w) (DX7 "Eye-Relative vs. Z-Based Depth").
+    color: RGB in [0, 1].
+    """
+
+    enabled: bool = False
+    mode: str = "exp"
+    start: float = 0.0
+    end: float = 1.0
+    density: float = 1.0
+    color: tuple = (0.0, 0.0, 0.0)
+    source: str = "eye"
+    range: bool = False
+
+
+@dataclass
 class TextureUnit:
     """A texture unit / stage sampler as bound at the draw.
 
@@ -255,3 +288,4 @@ class DrawCall:
     raw_state: dict = field(default_factory=dict)
     call_no: int = 0
     span: object = None
+    fog: Fog = field(default_factory=Fog)

@@ -25,6 +25,8 @@ class FragmentInputs:
         derivatives (ds/dx, dt/dx, dr/dx, ds/dy, dt/dy, dr/dy) of ``coords`` (in texture
         coordinate units, not texels), for the level of detail.
     x, y: (n,) int32 pixel positions (screen, top-left origin) -- for the probe and dumps.
+    fog: None, or the interpolated per-vertex fog value, (n,) float32 or a float (the same
+        at every fragment): a fog coordinate or factor (pipeline/fog.py).
     """
 
     primary: np.ndarray
@@ -33,6 +35,7 @@ class FragmentInputs:
     derivs: list = field(default_factory=lambda: [None] * 8)
     x: Optional[np.ndarray] = None
     y: Optional[np.ndarray] = None
+    fog: object = None
 
     @property
     def n(self) -> int:

@@ -10,11 +10,12 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass, field
+from typing import Optional
 
 import numpy as np
 
 from ..combiner.program import Source
-from . import assemble, clip as clipmod, raster
+from . import assemble, clip as clipmod, fog as fogmod, raster
 from .fragments import FragmentInputs
 from .output import merge_layer, quantize8
 from .vertex import clip_positions, screen_map, texcoords, vertex_colors
@@ -56,6 +57,7 @@ class _Layout:
     K: int = 8
     back: bool = False
     tex: dict = field(default_factory=dict)      # unit -> first column of (s, t, r, q)
+    fog: Optional[int] = None                    # the fog column (pipeline/fog.py)
 
     @property
     def color_cols(self):
@@ -83,6 +85,14 @@ class _Draw:
         self.smap = screen_map(vs, fb.width, fb.height, V.pretransformed)
         self.clip = clip_positions(V, vs)
         prim, sec, bprim, bsec = vertex_colors(V, vs)
+        self.fog = fog = getattr(call, "fog", None)
+        fogv = None
+        if fog is not None and fog.enabled:
+            if fog.source == "vertex":
+                sec = np.array(sec, np.float64)     # the factor goes into its alpha
+            fogv = fogmod.vertex_values(V, vs, fog, sec)
+        else:
+            self.fog = None
         self.used = sorted(u for u in call.program.units_used() if 0 <= u < 8)
         tcs = texcoords(V, vs, call.units, self.used)
         lay = _Layout(back=bprim is not None)
@@ -94,6 +104,10 @@ class _Draw:
             lay.tex[u] = k
             cols.append(tcs[u])
             k += 4
+        if fogv is not None:
+            lay.fog = k
+            cols.append(fogv[:, None])
+            k += 1
         lay.K = k
         self.layout = lay
         self.table = np.concatenate(cols, axis=1) if cols else np.zeros((V.count, 0))
@@ -206,9 +220,19 @@ class _Draw:
                 _evaluate(call.program, call.units, sub, self.api, self.precision, probe)
             finally:
                 probe.index = None
-            probe.record("combiner_output", rgba=rgba[:, f])
+            probe.record("combiner_output", rgba=rgba[:, f].copy())
             stash[f] = probe.events
             probe.events = saved
+        if self.fog is not None:
+            # after texturing and the colour sum, before the alpha test (GL 1.5 §3.10)
+            fog_f = fogmod.fragment_factor(self.fog, frags.fog, z, invw)
+            fogmod.apply(rgba, fog_f, self.fog.color)
+            for f in pf:
+                saved, probe.events = probe.events, stash[f]
+                probe.record("fog", factor=float(np.broadcast_to(fog_f, (i.size,))[f]),
+                             color=tuple(float(c) for c in self.fog.color),
+                             rgba=rgba[:, f].copy())
+                probe.events = saved
         color = fb.color[:, y0:y1, :].reshape(4, -1)
         depth = fb.depth[y0:y1, :].reshape(-1)
         # native-int flat indices: every gather/scatter below indexes with them, and numpy
@@ -304,6 +328,8 @@ class _Draw:
         # constant through flat shading, clipping and interpolation, so only the varying
         # ones are carried per corner and interpolated.
         ccols = list(range(8)) + [c for u in self.used for c in range(lay.tex[u], lay.tex[u] + 4)]
+        if lay.fog is not None:
+            ccols.append(lay.fog)
         outline = rs.fill in ("wireframe", "point")
         table = self.table
         first = table[0]
@@ -388,7 +414,8 @@ class _Draw:
         rs = self.call.raster
         zconst = None
         P = tris.planes
-        drop_z = not rs.depth_test and self.probe is None
+        drop_z = (not rs.depth_test and self.probe is None
+                  and not (self.fog is not None and self.fog.source == "z"))
         if not drop_z and not (P[1:, 0] != 0.0).any():
             one = np.float32(1.0)
             # (ci*di + cj*dj) + c0 with ci = cj = 0 (either sign) and di, dj >= 0 is
@@ -471,7 +498,8 @@ class _Draw:
                 primary, secondary, coords, derivs = self.colors_and_coords(val, grad_of, n,
                                                                             val_into)
                 frags = FragmentInputs(primary, secondary, coords, derivs,
-                                       x=i.astype(np.int32), y=j.astype(np.int32))
+                                       x=i.astype(np.int32), y=j.astype(np.int32),
+                                       fog=None if lay.fog is None else val(lay.fog))
                 # primitive ids are read only by the probe
                 pid = tris.src[t] if self.probe is not None else None
                 self.shade_merge(frags, z, w, pid, y0, y1)
@@ -535,8 +563,10 @@ class _Draw:
         fb = self.fb
         n = i.size
         primary, secondary, coords, derivs = self.colors_and_coords(val, grad_of, n)
+        lf = self.layout.fog
         frags = FragmentInputs(primary, secondary, coords, derivs,
-                               x=i.astype(np.int32), y=j.astype(np.int32))
+                               x=i.astype(np.int32), y=j.astype(np.int32),
+                               fog=None if lf is None else val(lf))
         self.shade_merge(frags, z, w, prim_id, 0, fb.height)
 
     def polygon_outline(self, xs, ys, zs, invw, attr, edges, keep, src):

@@ -21,7 +21,7 @@ __all__ = [
     "TEXTURE_STAGE_STATES", "TSS_BY_NAME", "RENDER_STATES", "RS_BY_NAME", "METHODS",
     "D3DX_FUNCTIONS", "RECORDS", "RECORD_LAYOUTS", "RECORD_TYPES", "MAX_STAGES",
     "TA_LEGAL", "TOP_LEGAL", "TCI_LEGAL", "TTFF_LEGAL", "family_values", "float_bits",
-    "bits_float",
+    "bits_float", "LIGHT_STATES",
 ]
 
 #: texture stages of IDirect3DDevice3/7 (D3DDP_MAXTEXCOORD = 8, d3dtypes.h)
@@ -186,7 +186,7 @@ _RS_ROWS = [
     # D3D's default is FALSE; GL's dither default is enabled [GL15]
     _rs("DITHERENABLE", _BOOL, 0, unmodelled="dithering (the target rounds to nearest)"),
     _rs("ALPHABLENDENABLE", _BOOL, 0, doc="alias D3DRENDERSTATE_BLENDENABLE"),
-    _rs("FOGENABLE", _BOOL, 0, unmodelled="fog"),
+    _rs("FOGENABLE", _BOOL, 0),
     # FALSE on IDirect3DDevice3 (ddraw4 test); Wine sets TRUE only for DX5 devices [W-t]
     _rs("SPECULARENABLE", _BOOL, 0),
     _rs("ZVISIBLE", _BOOL, 0, doc="not supported; ignored"),
@@ -341,6 +341,20 @@ def _p(name, typ, optional=False):
     return Param(name, typ, optional)
 
 
+#: DX6 light states -> the DX7 render state each one is (Wine's ddraw
+#: d3d_device3_SetLightState forwards FOGMODE to FOGVERTEXMODE, FOGSTART/END/DENSITY,
+#: AMBIENT and COLORVERTEX to the render states of those names); MATERIAL and COLORMODEL
+#: have no render state (a material handle; D3DCOLOR_RGB is the only colour model).
+LIGHT_STATES: dict[int, tuple] = {
+    enums.value_of("D3DLIGHTSTATE_" + n): (rs, typ) for n, rs, typ in [
+        ("MATERIAL", None, Int(unsigned=True)), ("AMBIENT", "D3DRENDERSTATE_AMBIENT", Color()),
+        ("COLORMODEL", None, Int(unsigned=True)),
+        ("FOGMODE", "D3DRENDERSTATE_FOGVERTEXMODE", Enum(("D3DFOG",))),
+        ("FOGSTART", "D3DRENDERSTATE_FOGSTART", FloatBits()),
+        ("FOGEND", "D3DRENDERSTATE_FOGEND", FloatBits()),
+        ("FOGDENSITY", "D3DRENDERSTATE_FOGDENSITY", FloatBits()),
+        ("COLORVERTEX", "D3DRENDERSTATE_COLORVERTEX", Bool())]}
+_LS_VALUE = Polymorphic("state", {v: t for v, (_, t) in LIGHT_STATES.items()})
 _TSS_VALUE = Polymorphic("state", {v: r.type for v, r in TEXTURE_STAGE_STATES.items()})
 _RS_VALUE = Polymorphic("state", {v: r.type for v, r in RENDER_STATES.items()})
 
@@ -352,6 +366,10 @@ _METHOD_LIST = [
        _p("state", Enum(("D3DTSS",))), _p("value", Ref(Int(unsigned=True)))),
     _m("SetRenderState", _p("state", Enum(("D3DRENDERSTATE",))), _p("value", _RS_VALUE)),
     _m("GetRenderState", _p("state", Enum(("D3DRENDERSTATE",))),
+       _p("value", Ref(Int(unsigned=True)))),
+    _m("SetLightState", _p("state", Enum(("D3DLIGHTSTATE",))), _p("value", _LS_VALUE),
+       doc="DX6 IDirect3DDevice3; the fog light states are the DX7 render states"),
+    _m("GetLightState", _p("state", Enum(("D3DLIGHTSTATE",))),
        _p("value", Ref(Int(unsigned=True)))),
     _m("SetTexture", _p("stage", Int(unsigned=True)), _p("texture", Handle("texture")),
        doc="Device3 takes an IDirect3DTexture2, Device7 a surface; NULL unbinds"),

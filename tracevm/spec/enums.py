@@ -179,6 +179,10 @@ _d3d("D3DSTENCILOP", "D3DSTENCILOP_", [("KEEP", 1), ("ZERO", 2), ("REPLACE", 3),
                                        ("INCRSAT", 4), ("DECRSAT", 5), ("INVERT", 6),
                                        ("INCR", 7), ("DECR", 8)])
 _d3d("D3DFOG", "D3DFOG_", [("NONE", 0), ("EXP", 1), ("EXP2", 2), ("LINEAR", 3)])
+# DX6 IDirect3DDevice3::SetLightState (d3dtypes.h D3DLIGHTSTATETYPE)
+_d3d("D3DLIGHTSTATE", "D3DLIGHTSTATE_", [("MATERIAL", 1), ("AMBIENT", 2), ("COLORMODEL", 3),
+                                         ("FOGMODE", 4), ("FOGSTART", 5), ("FOGEND", 6),
+                                         ("FOGDENSITY", 7), ("COLORVERTEX", 8)])
 _d3d("D3DANTIALIAS", "D3DANTIALIAS_", [("NONE", 0), ("SORTDEPENDENT", 1),
                                        ("SORTINDEPENDENT", 2)])
 _d3d("D3DMCS", "D3DMCS_", [("MATERIAL", 0), ("COLOR1", 1), ("COLOR2", 2)])
@@ -473,8 +477,21 @@ _gls([("PERSPECTIVE_CORRECTION_HINT", 0x0C50), ("POINT_SMOOTH_HINT", 0x0C51),
       ("LINE_SMOOTH_HINT", 0x0C52), ("POLYGON_SMOOTH_HINT", 0x0C53), ("FOG_HINT", 0x0C54),
       ("DONT_CARE", 0x1100), ("FASTEST", 0x1101), ("NICEST", 0x1102)])
 # fog parameters (FOG is an enable cap; EXP/EXP2/LINEAR are its modes)
-_gls([("FOG_DENSITY", 0x0B62), ("FOG_START", 0x0B63), ("FOG_END", 0x0B64),
-      ("FOG_MODE", 0x0B65), ("FOG_COLOR", 0x0B66), ("EXP", 0x0800), ("EXP2", 0x0801)])
+_gls([("FOG_INDEX", 0x0B61), ("FOG_DENSITY", 0x0B62), ("FOG_START", 0x0B63),
+      ("FOG_END", 0x0B64), ("FOG_MODE", 0x0B65), ("FOG_COLOR", 0x0B66), ("EXP", 0x0800),
+      ("EXP2", 0x0801)])
+# EXT_fog_coord (= GL 1.4 core as FOG_COORDINATE*; GL 1.5 renamed them FOG_COORD*, same
+# values): the GL 1.5 name is canonical, the 1.4 name and its _EXT spelling are aliases.
+for _n, _old, _v in [("FOG_COORD_SRC", "FOG_COORDINATE_SOURCE", 0x8450),
+                     ("FOG_COORD", "FOG_COORDINATE", 0x8451),
+                     ("CURRENT_FOG_COORD", "CURRENT_FOG_COORDINATE", 0x8453),
+                     ("FOG_COORD_ARRAY_TYPE", "FOG_COORDINATE_ARRAY_TYPE", 0x8454),
+                     ("FOG_COORD_ARRAY_STRIDE", "FOG_COORDINATE_ARRAY_STRIDE", 0x8455),
+                     ("FOG_COORD_ARRAY_POINTER", "FOG_COORDINATE_ARRAY_POINTER", 0x8456),
+                     ("FOG_COORD_ARRAY", "FOG_COORDINATE_ARRAY", 0x8457)]:
+    _gl(_n, _v)
+    _gl(_old, _v, "EXT")
+_gl("FRAGMENT_DEPTH", 0x8452, "EXT")
 
 # --- errors (gl.h)
 _gls([("NO_ERROR", 0x0), ("INVALID_ENUM", 0x0500), ("INVALID_VALUE", 0x0501),

@@ -17,7 +17,7 @@ from .types import (
 __all__ = [
     "FUNCTIONS", "TEXENV_PNAMES", "TEXENV_BY_NAME", "TEXENV_TARGETS", "TEXPARAM_PNAMES",
     "TEXPARAM_BY_NAME", "LIGHT_PNAMES", "LIGHT_RANGES", "MATERIAL_PNAMES",
-    "LIGHT_MODEL_PNAMES", "ENABLE_CAPS", "CLIENT_STATES", "BLEND_FACTORS",
+    "LIGHT_MODEL_PNAMES", "FOG_PNAMES", "FOG_BY_NAME", "ENABLE_CAPS", "CLIENT_STATES", "BLEND_FACTORS",
     "BLEND_SRC_FACTORS", "BLEND_DST_FACTORS", "COMPARE_FUNCS", "PRIMITIVES",
     "INTERNAL_FORMATS", "PIXEL_FORMATS", "PIXEL_TYPES", "TEXTURE_TARGETS",
     "TEXIMAGE2D_TARGETS", "TEXIMAGE3D_TARGETS", "MATRIX_MODES", "LIST_MODES", "FACES",
@@ -255,6 +255,31 @@ _LIGHT_MODEL_ROWS.append(StateDef(
 LIGHT_MODEL_PNAMES: dict[int, StateDef] = {r.value: r for r in _LIGHT_MODEL_ROWS}
 
 # =====================================================================================
+# Fog (GL 1.5 §3.10, table 6.9; EXT_fog_coord). DENSITY < 0 is INVALID_VALUE; the colour
+# is clamped to [0, 1] when specified; FOG_INDEX is colour-index state (stored only).
+# =====================================================================================
+
+_FOG_ROWS = [
+    StateDef("GL_FOG_MODE", gl("FOG_MODE"), _E, gl("EXP"), None,
+             _set("LINEAR", "EXP", "EXP2"), "GL 1.0", "f = (e - c)/(e - s), exp(-d c), exp(-(d c)^2)"),
+    StateDef("GL_FOG_DENSITY", gl("FOG_DENSITY"), Float(), 1.0, None, None, "GL 1.0",
+             "negative is INVALID_VALUE"),
+    StateDef("GL_FOG_START", gl("FOG_START"), Float(), 0.0, None, None, "GL 1.0"),
+    StateDef("GL_FOG_END", gl("FOG_END"), Float(), 1.0, None, None, "GL 1.0"),
+    StateDef("GL_FOG_INDEX", gl("FOG_INDEX"), Float(), 0.0, None, None, "GL 1.0",
+             "colour-index mode only; stored, no effect in RGBA mode"),
+    StateDef("GL_FOG_COLOR", gl("FOG_COLOR"), _V4, (0.0, 0.0, 0.0, 0.0), None, None,
+             "GL 1.0", "clamped to [0,1] when specified; the iv form maps ints as signed colours",
+             4),
+    StateDef("GL_FOG_COORD_SRC", gl("FOG_COORD_SRC"), _E, gl("FRAGMENT_DEPTH"), None,
+             _set("FOG_COORD", "FRAGMENT_DEPTH"), "EXT_fog_coord",
+             "FRAGMENT_DEPTH: c = |z_e| (eye distance); FOG_COORD: the interpolated fog coordinate"),
+]
+#: glFog pname value -> row
+FOG_PNAMES: dict[int, StateDef] = {r.value: r for r in _FOG_ROWS}
+FOG_BY_NAME: dict[str, StateDef] = _by_name(_FOG_ROWS)
+
+# =====================================================================================
 # Value sets
 # =====================================================================================
 
@@ -271,7 +296,7 @@ ENABLE_CAPS = _set(
 #: device warns once when a draw happens with one enabled (GL_DITHER is left out: it is on
 #: by default and dithering is implementation-dependent, GL 1.5 §4.1.9; tracevm rounds).
 UNMODELLED_CAPS = {
-    "GL_FOG": "fog", "GL_STENCIL_TEST": "the stencil buffer",
+    "GL_STENCIL_TEST": "the stencil buffer",
     "GL_POLYGON_OFFSET_FILL": "polygon offset", "GL_COLOR_LOGIC_OP": "logic ops",
     "GL_POINT_SMOOTH": "point antialiasing", "GL_LINE_SMOOTH": "line antialiasing",
     "GL_POLYGON_SMOOTH": "polygon antialiasing",
@@ -281,7 +306,8 @@ UNMODELLED_CAPS = {
 
 #: glEnableClientState arrays
 CLIENT_STATES = _set("VERTEX_ARRAY", "NORMAL_ARRAY", "COLOR_ARRAY", "TEXTURE_COORD_ARRAY",
-                     "SECONDARY_COLOR_ARRAY", "INDEX_ARRAY", "EDGE_FLAG_ARRAY")
+                     "SECONDARY_COLOR_ARRAY", "INDEX_ARRAY", "EDGE_FLAG_ARRAY",
+                     "FOG_COORD_ARRAY")
 
 #: every blend factor of GL 1.4 (the constant factors are the imaging subset in 1.3)
 BLEND_FACTORS = _set(
@@ -410,7 +436,8 @@ GET_PNAMES: dict[int, int] = {gl(n): c for n, c in [
     ("BUMP_ROT_MATRIX_SIZE_ATI", 1), ("BUMP_NUM_TEX_UNITS_ATI", 1),
     ("BUMP_TEX_UNITS_ATI", MAX_TEXTURE_UNITS), ("LIGHT_MODEL_AMBIENT", 4),
     ("LIGHT_MODEL_LOCAL_VIEWER", 1), ("LIGHT_MODEL_TWO_SIDE", 1),
-    ("LIGHT_MODEL_COLOR_CONTROL", 1),
+    ("LIGHT_MODEL_COLOR_CONTROL", 1), ("FOG_MODE", 1), ("FOG_DENSITY", 1), ("FOG_START", 1),
+    ("FOG_END", 1), ("FOG_COLOR", 4), ("FOG_COORD_SRC", 1), ("CURRENT_FOG_COORD", 1),
 ]}
 
 #: the glGetError codes, value -> canonical name
@@ -534,6 +561,9 @@ _fn("glTexCoordPointer", _p("size", _I), _p("type", _E), _p("stride", _I),
 _scp = _fn("glSecondaryColorPointer", _p("size", _I), _p("type", _E), _p("stride", _I),
            _p("pointer", _PTR))
 _alias("glSecondaryColorPointerEXT", _scp)
+_fcp = _fn("glFogCoordPointer", _p("type", _E), _p("stride", _I), _p("pointer", _PTR),
+           doc="EXT_fog_coord / GL 1.4: one fog coordinate per vertex")
+_alias("glFogCoordPointerEXT", _fcp)
 _fn("glEnableClientState", _p("array", _E))
 _fn("glDisableClientState", _p("array", _E))
 _fn("glDrawArrays", _p("mode", _E), _p("first", _I), _p("count", _I))
@@ -614,6 +644,21 @@ _fn("gluPerspective", *_floats("fovy", "aspect", "zNear", "zFar"), doc="fovy in 
 _fn("gluLookAt", *_floats("eyeX", "eyeY", "eyeZ", "centerX", "centerY", "centerZ",
                           "upX", "upY", "upZ"))
 _fn("gluOrtho2D", *_floats("left", "right", "bottom", "top"))
+
+# --- fog (GL 1.5 §3.10; EXT_fog_coord)
+_FOG_SCALAR = Polymorphic("pname", {v: r.type for v, r in FOG_PNAMES.items() if r.count == 1},
+                          Float())
+_fn("glFogf", _p("pname", _E), _p("param", _FOG_SCALAR))
+_fn("glFogi", _p("pname", _E), _p("param", _FOG_SCALAR))
+_fn("glFogfv", _p("pname", _E), _p("params", _FV))
+_fn("glFogiv", _p("pname", _E), _p("params", _IV),
+    doc="FOG_COLOR maps ints as signed colours (GL 1.5 table 2.9)")
+_fc = _fn("glFogCoordf", _p("coord", _F), doc="the current fog coordinate (EXT_fog_coord / GL 1.4)")
+_alias("glFogCoordfEXT", _fc)
+_alias("glFogCoordd", _fc)
+_alias("glFogCoorddEXT", _fc)
+_fcv = _fn("glFogCoordfv", _p("coord", Array(Float(), 1)))
+_alias("glFogCoordfvEXT", _fcv)
 
 # --- lighting
 _fn("glLightf", _p("light", _E), _p("pname", _E), _p("param", _F))

@@ -155,6 +155,10 @@ def format_event(ev: dict) -> list:
                                                           "rgb", "alpha")}
         lines += _generic(rest, "    ")
         return lines
+    if kind == "fog":
+        return [f"fog: f {fmt_field('factor', g('factor'))} toward "
+                f"{fmt_field('color', list(g('color', ())))} -> rgba = "
+                f"{fmt_color(_tolist(g('rgba', ())))}"]
     if kind == "alpha_test":
         res = "passed" if g("passed") else "FAILED (fragment discarded)"
         return [f"alpha test: {fmt_field('value', g('value'))} {g('func')} "

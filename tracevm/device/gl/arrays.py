@@ -150,7 +150,7 @@ class ArrayState:
         p = [0.0, 0.0, 0.0, 1.0]
         p[:len(pos)] = pos
         self.immediate.append((tuple(p), self.color, self.secondary, self.normal,
-                               tuple(u.texcoord for u in self.units)))
+                               tuple(u.texcoord for u in self.units), self.fog_coord))
 
     def _vertex(self, vals):
         if self.begin is None:
@@ -201,8 +201,10 @@ class ArrayState:
         sec = np.array([v[2] for v in verts], dtype=np.float32)
         nrm = np.array([v[3] for v in verts], dtype=np.float64)
         tcs = [np.array([v[4][u] for v in verts], dtype=np.float32) for u in range(8)]
+        fogc = np.array([v[5] for v in verts], dtype=np.float64)
         self._draw(prim, Vertices(position=pos, color=col, specular=sec, texcoords=tcs,
-                                  normal=nrm, has_color=True, has_specular=True, has_normal=True),
+                                  normal=nrm, has_color=True, has_specular=True, has_normal=True,
+                                  fog_coord=fogc),
                    None)
 
     # ------------------------------------------------------------ vertex arrays
@@ -241,9 +243,16 @@ class ArrayState:
     def glTexCoordPointer(self, size, type_, stride, data):
         self._pointer("tex", size, type_, stride, data, (1, 2, 3, 4))
 
+    def glFogCoordPointer(self, type_, stride, data):
+        # EXT_fog_coord: FLOAT or DOUBLE only
+        if self._enum(type_, "fog coordinate type") not in ("GL_FLOAT", "GL_DOUBLE"):
+            raise GLError("GL_INVALID_ENUM", "glFogCoordPointer takes GL_FLOAT or GL_DOUBLE")
+        self._pointer("fog", 1, type_, stride, data, (1,))
+
     def _client_state(self, array, on: bool):
         name = self._enum(array, "client array", {"GL_VERTEX_ARRAY", "GL_NORMAL_ARRAY", "GL_COLOR_ARRAY",
-                                                  "GL_TEXTURE_COORD_ARRAY", "GL_SECONDARY_COLOR_ARRAY"})
+                                                  "GL_TEXTURE_COORD_ARRAY", "GL_SECONDARY_COLOR_ARRAY",
+                                                  "GL_FOG_COORD_ARRAY"})
         if name == "GL_TEXTURE_COORD_ARRAY":
             (self.tex_client_enabled.add if on else self.tex_client_enabled.discard)(self.client_active)
         else:
@@ -320,8 +329,13 @@ class ArrayState:
             else:
                 tc = np.tile(np.array(self.units[u].texcoord, np.float32), (n, 1))
             tcs.append(tc)
+        if "GL_FOG_COORD_ARRAY" in self.client_enabled and "fog" in self.arrays:
+            fogc = self._gather(self.arrays["fog"], idx)[:, 0].astype(np.float64)
+        else:
+            fogc = np.full(n, float(self.fog_coord))
         return Vertices(position=pos, color=col.astype(np.float32), specular=sec.astype(np.float32),
-                        texcoords=tcs, normal=nrm, has_color=True, has_specular=True, has_normal=True)
+                        texcoords=tcs, normal=nrm, has_color=True, has_specular=True, has_normal=True,
+                        fog_coord=fogc)
 
     def glDrawArrays(self, mode, first, count):
         prim = self._enum(mode, "primitive mode", set(_PRIM))
@@ -362,7 +376,8 @@ class ArrayState:
             self.warn("glArrayElement outside glBegin/glEnd is ignored")
             return
         self.immediate.append((tuple(v.position[0]), tuple(v.color[0]), tuple(v.specular[0]),
-                               tuple(v.normal[0]), tuple(tuple(t[0]) for t in v.texcoords)))
+                               tuple(v.normal[0]), tuple(tuple(t[0]) for t in v.texcoords),
+                               float(v.fog_coord[0])))
 
     # ------------------------------------------------------------ display lists
 

@@ -72,7 +72,7 @@ _NOT_COMPILED = {
     "glGetTexBumpParameterivATI", "glIsEnabled", "glVertexPointer", "glNormalPointer",
     "glColorPointer", "glTexCoordPointer", "glSecondaryColorPointer", "glEnableClientState",
     "glDisableClientState", "glClientActiveTexture", "glReadPixels", "SwapBuffers",
-    "glutSwapBuffers", "glIsTexture",
+    "glutSwapBuffers", "glIsTexture", "glFogCoordPointer",
 }
 # Calls allowed between glBegin and glEnd (GL 1.5 §2.6.3).
 _IN_BEGIN = {"glVertex2f", "glVertex3f", "glVertex4f", "glVertex2fv", "glVertex3fv", "glVertex4fv",
@@ -85,7 +85,7 @@ _IN_BEGIN = {"glVertex2f", "glVertex3f", "glVertex4f", "glVertex2fv", "glVertex3
              "glMultiTexCoord1fv", "glMultiTexCoord2fv", "glMultiTexCoord3fv", "glMultiTexCoord4fv",
              "glSecondaryColor3f", "glSecondaryColor3fv", "glSecondaryColor3ub", "glMaterialf",
              "glMaterialfv", "glMateriali", "glMaterialiv", "glCallList", "glArrayElement",
-             "glEnd", "glEdgeFlag"}
+             "glEnd", "glEdgeFlag", "glFogCoordf", "glFogCoordfv"}
 
 
 @dataclass

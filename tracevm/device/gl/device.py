@@ -26,13 +26,15 @@ from .arrays import ArrayState
 from .common import (ClientArray, E, GLError, N, TexObject, Unit, _BLEND, _FUNC, _IN_BEGIN,
                      _NOT_COMPILED, _PRIM, _TARGETS, _identity, _invalid_enum,
                      _texenv_defaults)
+from .fog import FogState, fog_defaults
 from .fragment import FragmentState
 from .texenv import TexEnvState
 from .textures import TextureState
 from .transform import TransformState
 
 
-class GLDevice(FragmentState, TransformState, ArrayState, TextureState, TexEnvState, Device):
+class GLDevice(FragmentState, FogState, TransformState, ArrayState, TextureState, TexEnvState,
+               Device):
     api = "gl"
 
     def __init__(self, backend, **kw):
@@ -85,6 +87,9 @@ class GLDevice(FragmentState, TransformState, ArrayState, TextureState, TexEnvSt
         self.client_enabled: set = set()
         self.tex_client_enabled: set = set()
         self.unpack_alignment = 4
+        self.fog = fog_defaults()
+        self.fog_coord = 0.0
+        self.hints: dict = {}
         super().__init__(backend, **kw)
         self.on_resize()
 
@@ -162,7 +167,10 @@ class GLDevice(FragmentState, TransformState, ArrayState, TextureState, TexEnvSt
         return None
 
     def glHint(self, target, mode):
-        return None
+        # Hints are stored for glGet only: tracevm computes fog per fragment whatever
+        # GL_FOG_HINT says (GL 1.5 §5.6 lets an implementation ignore hints; Mesa does).
+        t = self._enum(target, "hint target", {N(v) for v in spec.HINT_TARGETS})
+        self.hints[t] = self._enum(mode, "hint mode", {N(v) for v in spec.HINT_MODES})
 
     def glPixelStorei(self, pname, param):
         name = self._enum(pname, "pixel-store parameter",
@@ -191,7 +199,10 @@ class GLDevice(FragmentState, TransformState, ArrayState, TextureState, TexEnvSt
             "GL_MAX_TEXTURE_SIZE": self.limits.max_texture_size,
             "GL_MATRIX_MODE": E(self.matrix_mode), "GL_VIEWPORT": list(self.viewport),
             "GL_UNPACK_ALIGNMENT": self.unpack_alignment,
+            "GL_CURRENT_FOG_COORD": self.fog_coord,
         }
+        for k, v in self.fog.items():
+            vals[k] = list(v) if isinstance(v, tuple) else v
         if name not in vals:
             raise _invalid_enum("query for glGetIntegerv", E(name))
         v = vals[name]
@@ -272,7 +283,8 @@ class GLDevice(FragmentState, TransformState, ArrayState, TextureState, TexEnvSt
             front_face="ccw" if self.front_face == "GL_CCW" else "cw")
         call = DrawCall(primitive=_PRIM[prim], vertices=verts, indices=indices, vertex_state=vs,
                         raster=raster, units=units, program=program, api="gl",
-                        raw_state={"units": raw_units, "color_sum": color_sum})
+                        raw_state={"units": raw_units, "color_sum": color_sum},
+                        fog=self.fog_state())
         self.submit(call)
 
     # ------------------------------------------------------------ dumps
@@ -307,5 +319,7 @@ class GLDevice(FragmentState, TransformState, ArrayState, TextureState, TexEnvSt
                          "GL_PROJECTION": [float(x) for x in self.stacks["GL_PROJECTION"][-1].T.reshape(-1)]},
             "lights": [dict(vars(self.lights[i]), index=i) for i in range(8) if self.enables.get(f"GL_LIGHT{i}")],
             "light_model": dict(self.light_model),
+            "fog": {k: (list(v) if isinstance(v, tuple) else (N(v) if isinstance(v, int) else v))
+                    for k, v in self.fog.items()},
             "error": self.error,
         }
