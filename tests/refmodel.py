@@ -390,3 +390,27 @@ def _needed(func, i, four):
          GL_INTERPOLATE: 3, GL_MODULATE_ADD_ATI: 3, GL_MODULATE_SIGNED_ADD_ATI: 3,
          GL_MODULATE_SUBTRACT_ATI: 3}.get(func, 2)
     return i < n
+
+
+# ----------------------------------------------------------------- fog (GL 1.5 §3.10, DX7)
+
+def fog_factor(mode, c, start, end, density):
+    """The fog factor for the distance-like value c, clamped (scalar, straight from the
+    formulas: linear (e - c)/(e - s), exp e^(-d c), exp2 e^(-(d c)^2))."""
+    import math
+    if mode == "linear":
+        f = (end - c) / (end - start)
+    elif mode == "exp":
+        f = math.exp(-density * c)
+    elif mode == "exp2":
+        f = math.exp(-(density * c) ** 2)
+    else:
+        raise ValueError(mode)
+    return clamp(f)
+
+
+def fog_blend(rgba, f, color):
+    """C' = f C + (1 - f) C_fog on RGB; alpha unchanged."""
+    r, g, b, a = rgba
+    return (f * r + (1 - f) * color[0], f * g + (1 - f) * color[1],
+            f * b + (1 - f) * color[2], a)
