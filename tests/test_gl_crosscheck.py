@@ -352,3 +352,52 @@ def test_d3d_scene_lowered_to_gl_combine(gl):
     trace = tv.loads(D3D_SCENE, name="d3d_scene.trace")
     report, code = run_compare(trace, ("numpy", "gl"), TRACE_TOL, gl_driver=DRIVER)
     assert code == 0, format_report(report)
+
+
+# ---------------------------------------------------------------- fixed-function sweeps
+
+import ffp_sweep as ffp
+
+
+def _ffp_cells_agree(img_a, img_b, indices, label, tol):
+    # the cells' interiors: a cell edge on a pixel centre is a coverage tie, which the
+    # D3D -> GL mapping of XYZRHW positions (+0.5) resolves differently from D3D's rule
+    bad = []
+    for i in indices:
+        x, y = (i % ffp.COLS) * ffp.CELL + 1, (i // ffp.COLS) * ffp.CELL + 1
+        a = img_a[y:y + ffp.CELL - 2, x:x + ffp.CELL - 2].reshape(-1, 4).astype(int)
+        b = img_b[y:y + ffp.CELL - 2, x:x + ffp.CELL - 2].reshape(-1, 4).astype(int)
+        assert (a == a[0]).all(), (label, i, "cell not uniform")
+        if np.abs(a - b).max() > tol:
+            bad.append((i, label(i), tuple(a[0]), tuple(b[0])))
+    return bad
+
+
+def test_fog_sweep_gl_numpy_vs_mesa(gl):
+    # every GL fog mode x FRAGMENT_DEPTH / FOG_COORD x start-end-density edges x distances
+    import tracevm.api as tv
+    cells = ffp.gl_fog_cells()
+    trace = tv.loads(ffp.gl_fog_trace(cells), "fog_sweep.trace")
+    a = tv.run(trace).image
+    b = tv.run(trace, backend="gl", gl_driver=DRIVER).image
+    bad = _ffp_cells_agree(a, b, range(len(cells)), lambda i: cells[i], SWEEP_TOL)
+    assert not bad, f"{len(bad)} of {len(cells)} fog setups differ: {bad[:8]}"
+    # the cells really are fogged differently (the sweep is not vacuous)
+    assert len({tuple(a[(i // ffp.COLS) * ffp.CELL, (i % ffp.COLS) * ffp.CELL]) for i in range(len(cells))}) > 60
+
+
+def test_fog_sweep_d3d_lowered_to_gl_fog(gl):
+    # D3D table fog on z and on w and the specular-alpha vertex fog factor, through the
+    # gl backend's lowering onto GL fog coordinates
+    import tracevm.api as tv
+    cells = ffp.d3d_fog_cells()
+    for kind, idx, text in ffp.d3d_fog_traces(cells):
+        trace = tv.loads(text, f"fog_{kind}.trace")
+        a = tv.run(trace).image
+        b = tv.run(trace, backend="gl", gl_driver=DRIVER).image
+        bad = _ffp_cells_agree(a, b, idx, lambda i: cells[i], SWEEP_TOL)
+        assert not bad, f"{kind}: {len(bad)} of {len(idx)} differ: {bad[:8]}"
+        # every cell was drawn (alpha 0xCC) and fog moved most of them off the diffuse colour
+        inside = [a[(i // ffp.COLS) * ffp.CELL + 1, (i % ffp.COLS) * ffp.CELL + 1] for i in idx]
+        assert all(int(p[3]) == 0xCC for p in inside), kind
+        assert sum(tuple(p[:3]) != (0xE6, 0x4D, 0x1A) for p in inside) >= len(idx) // 2, kind

@@ -1,0 +1,104 @@
+"""Generated sweeps of the fixed-function stages outside the texture environment, for the
+Mesa cross-check (tests/test_gl_crosscheck.py): one small cell per setup, each cell a quad
+of constant colour, so the value of every pixel is the stage's result.
+
+Fog: every mode x every source (GL: FRAGMENT_DEPTH at several eye depths and FOG_COORD at
+several coordinates, the start/end/density edges included; D3D through the GL lowering:
+table fog on z and on w, vertex fog from the specular alpha).
+"""
+from __future__ import annotations
+
+import itertools
+
+CELL = 4
+COLS = 16
+
+FOG_MODES = ("LINEAR", "EXP", "EXP2")
+# (start, end, density) triples: ordinary, reversed, a narrow band, a dense fog
+FOG_PARAMS = ((1.0, 9.0, 0.3), (8.0, 2.0, 0.05), (3.0, 3.5, 1.5), (0.0, 20.0, 0.9))
+FOG_VALUES = (0.0, 0.75, 2.0, 3.25, 5.5, 9.0, 14.0)
+
+
+def grid(n: int) -> tuple:
+    rows = (n + COLS - 1) // COLS
+    return COLS * CELL, rows * CELL
+
+
+def gl_fog_cells() -> list:
+    """(mode, source, value, (start, end, density), colour) per cell."""
+    cells = []
+    colours = ((0.2, 0.6, 1.0), (1.0, 1.0, 0.0), (0.0, 0.0, 0.0))
+    for k, (mode, src, p, v) in enumerate(itertools.product(
+            FOG_MODES, ("GL_FRAGMENT_DEPTH", "GL_FOG_COORD"), FOG_PARAMS, FOG_VALUES)):
+        cells.append((mode, src, v, p, colours[k % 3]))
+    return cells
+
+
+def gl_fog_trace(cells) -> str:
+    w, h = grid(len(cells))
+    out = [f"tvRenderTarget({w}, {h});",
+           "glClearColor(0.0, 0.0, 0.0, 0.0); glClear(GL_COLOR_BUFFER_BIT);",
+           f"glMatrixMode(GL_PROJECTION); glLoadIdentity(); glOrtho(0, {w}, 0, {h}, 0.0, 100.0);",
+           "glMatrixMode(GL_MODELVIEW); glLoadIdentity();", "glEnable(GL_FOG);"]
+    for i, (mode, src, v, (s, e, d), col) in enumerate(cells):
+        x, y = (i % COLS) * CELL, (i // COLS) * CELL
+        depth = v if src == "GL_FRAGMENT_DEPTH" else 40.0
+        out.append(f"glFogi(GL_FOG_MODE, GL_{mode}); glFogi(GL_FOG_COORD_SRC, {src});")
+        out.append(f"glFogf(GL_FOG_START, {s}); glFogf(GL_FOG_END, {e}); "
+                   f"glFogf(GL_FOG_DENSITY, {d});")
+        out.append(f"{{ float c[] = {{{col[0]}, {col[1]}, {col[2]}, 1.0}}; glFogfv(GL_FOG_COLOR, c); }}")
+        out.append(f"glBegin(GL_QUADS); glColor4f(0.9, 0.3, 0.1, 0.8); glFogCoordf({v});")
+        for qx, qy in ((0, 0), (CELL, 0), (CELL, CELL), (0, CELL)):
+            out.append(f"glVertex3f({x + qx}, {y + qy}, {-depth});")
+        out.append("glEnd();")
+    out.append("SwapBuffers();")
+    return "\n".join(out) + "\n"
+
+
+def d3d_fog_cells() -> list:
+    """(kind, mode, value, (start, end, density)) per cell: kind "z" (table fog, identity
+    projection), "w" (table fog, W-friendly projection, rhw = 1/value) or "specular"
+    (vertex fog factor = the specular alpha byte ``value``)."""
+    cells = []
+    for mode, p in itertools.product(FOG_MODES, FOG_PARAMS):
+        for z in (0.0, 0.2, 0.45, 0.8, 1.0):
+            cells.append(("z", mode, z, (p[0] / 20.0, p[1] / 20.0, p[2] * 4.0)))
+        for wv in (1.0, 2.5, 6.0, 12.0):
+            cells.append(("w", mode, wv, p))
+    for a in (0, 1, 64, 127, 128, 200, 254, 255):
+        cells.append(("specular", "LINEAR", a, (0.0, 1.0, 1.0)))
+    return cells
+
+
+def d3d_fog_traces(cells) -> list:
+    """One trace per kind (the projection differs): [(kind, indices, text)]."""
+    out = []
+    w, h = grid(len(cells))
+    for kind in ("z", "w", "specular"):
+        idx = [i for i, c in enumerate(cells) if c[0] == kind]
+        lines = [f"tvRenderTarget({w}, {h});",
+                 "pd3dDevice->Clear(0, NULL, D3DCLEAR_TARGET, 0x00000000, 1.0, 0);",
+                 "pd3dDevice->SetRenderState(D3DRENDERSTATE_ZENABLE, FALSE);",
+                 "pd3dDevice->SetRenderState(D3DRENDERSTATE_FOGENABLE, TRUE);",
+                 "pd3dDevice->SetRenderState(D3DRENDERSTATE_FOGCOLOR, 0x0033AAEE);"]
+        if kind == "w":
+            lines.append("D3DMATRIX P = {1, 0, 0, 0,  0, 1, 0, 0,  0, 0, 1.01, 1,  0, 0, -0.0101, 0};")
+            lines.append("pd3dDevice->SetTransform(D3DTRANSFORMSTATE_PROJECTION, &P);")
+        for i in idx:
+            _, mode, v, (s, e, d) = cells[i]
+            x, y = (i % COLS) * CELL, (i // COLS) * CELL
+            table = "D3DFOG_NONE" if kind == "specular" else f"D3DFOG_{mode}"
+            lines.append(f"pd3dDevice->SetRenderState(D3DRENDERSTATE_FOGTABLEMODE, {table});")
+            for nm, val in (("FOGSTART", s), ("FOGEND", e), ("FOGDENSITY", d)):
+                lines.append(f"{{ float f = {val}; pd3dDevice->SetRenderState(D3DRENDERSTATE_{nm}, *(DWORD*)&f); }}")
+            z = v if kind == "z" else 0.5
+            rhw = 1.0 / v if kind == "w" else 1.0
+            sa = v if kind == "specular" else 255
+            verts = ", ".join(f"{{ {x + qx}, {y + qy}, {z}, {rhw}, 0xCCE64D1A, 0x{sa:02X}000000 }}"
+                              for qx, qy in ((0, 0), (CELL, 0), (0, CELL), (CELL, CELL)))
+            lines.append(f"{{ D3DTLVERTEX q[] = {{ {verts} }};")
+            lines.append("  pd3dDevice->DrawPrimitive(D3DPT_TRIANGLESTRIP, D3DFVF_XYZRHW | "
+                         "D3DFVF_DIFFUSE | D3DFVF_SPECULAR, q, 4, 0); }")
+        lines.append("pd3dDevice->Present(NULL, NULL, NULL, NULL);")
+        out.append((kind, idx, "\n".join(lines) + "\n"))
+    return out
