@@ -357,6 +357,7 @@ class GLBackend(Backend):
         self._lighting(call)
         self._arrays(call)
         self._fog(call)
+        self._texgen(call)
         self._check("draw state", call)
         mode = self._e(_PRIMS[call.primitive])
         if call.indices is None:
@@ -607,6 +608,10 @@ class GLBackend(Backend):
             if call.api == "d3d":
                 # D3D texture transforms on the CPU; GL then always divides by q, so q = 1
                 # unless D3DTTFF_PROJECTED (VertexState.texture_projected).
+                tg = vs.texgen[k] if k < len(getattr(vs, "texgen", ())) else None
+                if tg is not None:
+                    from ..pipeline.texgen import generate
+                    tc = generate(v, vs, tg, tc)
                 m = vs.texture_matrices[k] if k < len(vs.texture_matrices) else None
                 if m is not None:
                     tc = tc @ np.asarray(m, np.float64).T
@@ -618,6 +623,42 @@ class GLBackend(Backend):
             GL.glEnableClientState(GL.GL_TEXTURE_COORD_ARRAY)
             GL.glTexCoordPointer(4, GL.GL_FLOAT, 0, tc)
         GL.glClientActiveTexture(GL.GL_TEXTURE0)
+
+    # -- texture-coordinate generation
+    def _texgen(self, call: DrawCall) -> None:
+        """GL draws generate on the driver (glTexGen, eye planes given in eye space under an
+        identity modelview, which GL's p M^-1 leaves as they are); D3D's TCI_* modes are
+        generated on the CPU with the texture transforms (_arrays)."""
+        GL = self.GL
+        coords = (GL.GL_S, GL.GL_T, GL.GL_R, GL.GL_Q)
+        caps = (GL.GL_TEXTURE_GEN_S, GL.GL_TEXTURE_GEN_T, GL.GL_TEXTURE_GEN_R, GL.GL_TEXTURE_GEN_Q)
+        modes = {"object_linear": GL.GL_OBJECT_LINEAR, "eye_linear": GL.GL_EYE_LINEAR,
+                 "sphere_map": GL.GL_SPHERE_MAP, "reflection_map": GL.GL_REFLECTION_MAP,
+                 "normal_map": GL.GL_NORMAL_MAP}
+        tgs = getattr(call.vertex_state, "texgen", None) or [None] * 8
+        GL.glMatrixMode(GL.GL_MODELVIEW)
+        GL.glLoadIdentity()
+        for k in range(self.units):
+            GL.glActiveTexture(GL.GL_TEXTURE0 + k)
+            tg = tgs[k] if call.api == "gl" and k < len(tgs) else None
+            for c in range(4):
+                mode = None if tg is None else tg.modes[c]
+                if mode is None:
+                    GL.glDisable(caps[c])
+                    continue
+                GL.glTexGeni(coords[c], GL.GL_TEXTURE_GEN_MODE, modes[mode])
+                plane = [float(v) for v in tg.planes[c]]
+                if mode == "object_linear":
+                    GL.glTexGenfv(coords[c], GL.GL_OBJECT_PLANE, plane)
+                elif mode == "eye_linear":
+                    GL.glTexGenfv(coords[c], GL.GL_EYE_PLANE, plane)
+                GL.glEnable(caps[c])
+        GL.glActiveTexture(GL.GL_TEXTURE0)
+        GL.glLoadMatrixd(np.ascontiguousarray(self._modelview.T).ravel())
+        if any(tg is not None for tg in tgs) and call.api == "gl":
+            # GL_NORMALIZE also decides the normal the generation uses (GL 1.5 §2.11.3)
+            norm = any(tg is not None and tg.normalize for tg in tgs)
+            (GL.glEnable if norm else GL.glDisable)(GL.GL_NORMALIZE)
 
     # -- fog
     def _fog(self, call: DrawCall) -> None:

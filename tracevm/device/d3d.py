@@ -15,7 +15,7 @@ import numpy as np
 from ..combiner.lower_d3d import lower_d3d
 from ..interp.values import ArrayValue, Ref, bits_float, deref, float_bits, flatten
 from ..pipeline.drawcall import (D3DLight, D3DMaterial, DrawCall, Fog, Lighting, RasterState,
-                                 TextureUnit, Vertices, VertexState)
+                                 TexGen, TextureUnit, Vertices, VertexState)
 from ..spec import d3d as spec
 from ..spec import enums
 from ..spec.types import Color, Enum, Flags, FloatBits
@@ -520,10 +520,11 @@ class D3DDevice(Device):
                 normalize=True,  # Wine forces NORMALIZENORMALS on pre-DX7 devices (ddraw device.c)
                 world=world.T.copy(),
                 eye_position=tuple(inv_view[3, :3]))
-        tex_m, tex_proj = self._texture_transforms()
+        texgen = self._texgen(pretransformed)
+        tex_m, tex_proj = self._texture_transforms([tg is not None for tg in texgen])
         vs = VertexState(modelview=(world @ view).T.copy(), projection=proj.T.copy(),
                          viewport=self.viewport, api="d3d", texture_matrices=tex_m,
-                         texture_projected=tex_proj, lighting=lighting)
+                         texture_projected=tex_proj, lighting=lighting, texgen=texgen)
         units = [self._unit(i) for i in range(8)]
         program = lower_d3d(self.stage_states, self.textures,
                             {sd.name: self.render_states.get(sd.value) for sd in spec.RENDER_STATES.values()})
@@ -534,7 +535,23 @@ class D3DDevice(Device):
                                    "render": {sd.name: self.render_states.get(sd.value)
                                               for sd in spec.RENDER_STATES.values()}})
 
-    def _texture_transforms(self):
+    def _texgen(self, pretransformed: bool) -> list:
+        """D3DTSS_TCI_* per stage (the high word of TEXCOORDINDEX) as TexGen: the camera-space
+        normal, position or reflection vector into (s, t, r), q = 1 (DX7 "Automatically
+        Generated Texture Coordinates"; pipeline/texgen.py). T&L modes: an XYZRHW vertex has
+        no camera space, and its coordinates pass."""
+        modes = {1: "camera_normal", 2: "camera_position", 3: "camera_reflection"}
+        out = [None] * 8
+        if pretransformed:
+            return out
+        for i in range(8):
+            m = modes.get(self.stage_states[i]["D3DTSS_TEXCOORDINDEX"] >> 16)
+            if m is not None:
+                out[i] = TexGen(modes=(m, m, m, m), normalize=True,
+                                local_viewer=bool(self._rs("D3DRENDERSTATE_LOCALVIEWER")))
+        return out
+
+    def _texture_transforms(self, generated=(False,) * 8):
         """D3DTSS_TEXTURETRANSFORMFLAGS per stage as column-vector matrices on (s, t, r, q).
 
         D3D applies the matrix to the row vector of the coordinates with the missing
@@ -548,9 +565,13 @@ class D3DDevice(Device):
             if not count:
                 continue
             m = self._transform(f"D3DTRANSFORMSTATE_TEXTURE{i}").T  # column form
-            # (s, t, r, q) arrive as (u, v, 0, 1): feed (u, v, 1, 0) to the D3D matrix.
-            swap = np.array([[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 0, 1], [0, 0, 1, 0]], float)
-            full = m @ swap
+            if generated[i]:
+                # generated coordinates are (x, y, z, 1): the matrix applies as it is
+                full = m
+            else:
+                # (s, t, r, q) arrive as (u, v, 0, 1): feed (u, v, 1, 0) to the D3D matrix.
+                swap = np.array([[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 0, 1], [0, 0, 1, 0]], float)
+                full = m @ swap
             projected = bool(flags & E("D3DTTFF_PROJECTED"))
             keep = min(count, 4)
             out = np.zeros((4, 4))
@@ -578,9 +599,6 @@ class D3DDevice(Device):
         au = _ADDRESS.get(enums.name_of("D3DTADDRESS", st["D3DTSS_ADDRESSU"]), "wrap")
         av = _ADDRESS.get(enums.name_of("D3DTADDRESS", st["D3DTSS_ADDRESSV"]), "wrap")
         tci = st["D3DTSS_TEXCOORDINDEX"]
-        if tci >> 16 and tex is not None:
-            self._warn_once(f"tci{i}", f"stage {i}: D3DTSS_TCI_* texture-coordinate generation is not "
-                            "modelled; the coordinate set index is used")
         return TextureUnit(texture=tex, target="2d", coord_set=tci & 0xFFFF, min_filter=minf_,
                            mag_filter=magf, mip_filter=mipf, address=(au, av, "wrap"),
                            border_color=d3dcolor(st["D3DTSS_BORDERCOLOR"]),

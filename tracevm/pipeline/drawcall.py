@@ -139,6 +139,28 @@ class Lighting:
 
 
 @dataclass
+class TexGen:
+    """Texture-coordinate generation of one unit (GL 1.5 §2.11.4; DX7 D3DTSS_TCI_*).
+
+    modes: 4 entries for s, t, r, q, each None (the vertex's own coordinate passes) or
+        GL: "object_linear", "eye_linear", "sphere_map", "reflection_map", "normal_map";
+        D3D: "camera_normal", "camera_position", "camera_reflection" (TCI_* generate the
+        camera-space (x, y, z) into s, t, r, and q = 1).
+    planes: 4 (4,) planes: the object plane for object_linear, the eye plane -- already
+        p M^-1 with M the modelview when it was specified -- for eye_linear.
+    normalize: normalize the eye-space normal first (GL_NORMALIZE / RESCALE_NORMAL; D3D
+        always). local_viewer: D3D reflection: the eye-to-vertex direction (TRUE) or
+        (0, 0, 1) (LOCALVIEWER FALSE); GL always uses the direction to the vertex.
+    """
+
+    modes: tuple = (None, None, None, None)
+    planes: tuple = ((1.0, 0.0, 0.0, 0.0), (0.0, 1.0, 0.0, 0.0), (0.0, 0.0, 0.0, 0.0),
+                     (0.0, 0.0, 0.0, 0.0))
+    normalize: bool = False
+    local_viewer: bool = True
+
+
+@dataclass
 class VertexState:
     """Transforms of a draw.
 
@@ -152,6 +174,8 @@ class VertexState:
         column-vector matrix applied to that unit's (s, t, r, q).
     texture_projected: list of 8 bools: divide (s, t, r) by q (D3DTTFF_PROJECTED or GL's
         always-projective lookup; GL passes True).
+    texgen: list of 8 entries, None or a :class:`TexGen` applied to the unit's coordinates
+        before its texture matrix.
     """
 
     modelview: np.ndarray
@@ -161,6 +185,7 @@ class VertexState:
     texture_matrices: list = field(default_factory=lambda: [None] * 8)
     texture_projected: list = field(default_factory=lambda: [False] * 8)
     lighting: Lighting = None
+    texgen: list = field(default_factory=lambda: [None] * 8)
 
 
 @dataclass

@@ -12,6 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .texgen import generate
+
 
 # ---------------------------------------------------------------------------------------
 # positions
@@ -86,7 +88,8 @@ def clip_positions(vertices, vs) -> np.ndarray:
 # ---------------------------------------------------------------------------------------
 def texcoords(vertices, vs, units, used) -> dict:
     """{unit: (n, 4) float64 (s, t, r, q)} for the units in ``used``: the unit's
-    coordinate set, times its texture matrix (column-vector) when one is set."""
+    coordinate set, with generated components replaced (VertexState.texgen), times its
+    texture matrix (column-vector) when one is set."""
     out = {}
     n = vertices.count
     for u in sorted(used):
@@ -96,6 +99,9 @@ def texcoords(vertices, vs, units, used) -> dict:
             tc = np.asarray(tcs[cs], np.float64)
         else:
             tc = np.tile(np.array([0.0, 0.0, 0.0, 1.0]), (n, 1))
+        tg = vs.texgen[u] if u < len(getattr(vs, "texgen", ())) else None
+        if tg is not None:
+            tc = generate(vertices, vs, tg, tc)     # before the texture matrix (§2.11.4)
         m = vs.texture_matrices[u] if u < len(vs.texture_matrices) else None
         if m is not None:
             tc = tc @ np.asarray(m, np.float64).T

@@ -17,7 +17,8 @@ from .types import (
 __all__ = [
     "FUNCTIONS", "TEXENV_PNAMES", "TEXENV_BY_NAME", "TEXENV_TARGETS", "TEXPARAM_PNAMES",
     "TEXPARAM_BY_NAME", "LIGHT_PNAMES", "LIGHT_RANGES", "MATERIAL_PNAMES",
-    "LIGHT_MODEL_PNAMES", "FOG_PNAMES", "FOG_BY_NAME", "ENABLE_CAPS", "CLIENT_STATES", "BLEND_FACTORS",
+    "LIGHT_MODEL_PNAMES", "FOG_PNAMES", "FOG_BY_NAME", "TEXGEN_PNAMES", "TEXGEN_COORDS",
+    "TEXGEN_MODES_FOR", "ENABLE_CAPS", "CLIENT_STATES", "BLEND_FACTORS",
     "BLEND_SRC_FACTORS", "BLEND_DST_FACTORS", "COMPARE_FUNCS", "PRIMITIVES",
     "INTERNAL_FORMATS", "PIXEL_FORMATS", "PIXEL_TYPES", "TEXTURE_TARGETS",
     "TEXIMAGE2D_TARGETS", "TEXIMAGE3D_TARGETS", "MATRIX_MODES", "LIST_MODES", "FACES",
@@ -275,6 +276,35 @@ _FOG_ROWS = [
              _set("FOG_COORD", "FRAGMENT_DEPTH"), "EXT_fog_coord",
              "FRAGMENT_DEPTH: c = |z_e| (eye distance); FOG_COORD: the interpolated fog coordinate"),
 ]
+# =====================================================================================
+# Texture-coordinate generation (GL 1.5 §2.11.4, table 6.13; ARB_texture_cube_map).
+# Per unit and per coordinate S, T, R, Q; ``default_for(i)`` gives coordinate i's default
+# (the S plane is (1, 0, 0, 0), T's (0, 1, 0, 0), R's and Q's zero).
+# =====================================================================================
+
+TEXGEN_COORDS = ("GL_S", "GL_T", "GL_R", "GL_Q")
+_PLANES = ((1.0, 0.0, 0.0, 0.0), (0.0, 1.0, 0.0, 0.0), (0.0, 0.0, 0.0, 0.0),
+           (0.0, 0.0, 0.0, 0.0))
+_TEXGEN_ROWS = [
+    StateDef("GL_TEXTURE_GEN_MODE", gl("TEXTURE_GEN_MODE"), _E, gl("EYE_LINEAR"), None,
+             _set("OBJECT_LINEAR", "EYE_LINEAR", "SPHERE_MAP", "REFLECTION_MAP", "NORMAL_MAP"),
+             "GL 1.0", "SPHERE_MAP for S and T only; REFLECTION_MAP and NORMAL_MAP (GL 1.3) "
+             "for S, T and R; anything else is INVALID_ENUM"),
+    StateDef("GL_OBJECT_PLANE", gl("OBJECT_PLANE"), _V4, _PLANES, None, None, "GL 1.0",
+             "g = p . (x_o, y_o, z_o, w_o)", 4),
+    StateDef("GL_EYE_PLANE", gl("EYE_PLANE"), _V4, _PLANES, None, None, "GL 1.0",
+             "stored as p M^-1 with M the modelview current when it is specified", 4),
+]
+#: glTexGen pname value -> row
+TEXGEN_PNAMES: dict[int, StateDef] = {r.value: r for r in _TEXGEN_ROWS}
+#: modes each coordinate accepts (GL 1.5 §2.11.4)
+TEXGEN_MODES_FOR = {
+    "GL_S": _set("OBJECT_LINEAR", "EYE_LINEAR", "SPHERE_MAP", "REFLECTION_MAP", "NORMAL_MAP"),
+    "GL_T": _set("OBJECT_LINEAR", "EYE_LINEAR", "SPHERE_MAP", "REFLECTION_MAP", "NORMAL_MAP"),
+    "GL_R": _set("OBJECT_LINEAR", "EYE_LINEAR", "REFLECTION_MAP", "NORMAL_MAP"),
+    "GL_Q": _set("OBJECT_LINEAR", "EYE_LINEAR"),
+}
+
 #: glFog pname value -> row
 FOG_PNAMES: dict[int, StateDef] = {r.value: r for r in _FOG_ROWS}
 FOG_BY_NAME: dict[str, StateDef] = _by_name(_FOG_ROWS)
@@ -300,7 +330,6 @@ UNMODELLED_CAPS = {
     "GL_POLYGON_OFFSET_FILL": "polygon offset", "GL_COLOR_LOGIC_OP": "logic ops",
     "GL_POINT_SMOOTH": "point antialiasing", "GL_LINE_SMOOTH": "line antialiasing",
     "GL_POLYGON_SMOOTH": "polygon antialiasing",
-    **{f"GL_TEXTURE_GEN_{c}": "texture-coordinate generation" for c in "STRQ"},
     **{f"GL_CLIP_PLANE{i}": "user clip planes" for i in range(6)},
 }
 
@@ -438,6 +467,7 @@ GET_PNAMES: dict[int, int] = {gl(n): c for n, c in [
     ("LIGHT_MODEL_LOCAL_VIEWER", 1), ("LIGHT_MODEL_TWO_SIDE", 1),
     ("LIGHT_MODEL_COLOR_CONTROL", 1), ("FOG_MODE", 1), ("FOG_DENSITY", 1), ("FOG_START", 1),
     ("FOG_END", 1), ("FOG_COLOR", 4), ("FOG_COORD_SRC", 1), ("CURRENT_FOG_COORD", 1),
+    ("TEXTURE_GEN_S", 1), ("TEXTURE_GEN_T", 1), ("TEXTURE_GEN_R", 1), ("TEXTURE_GEN_Q", 1),
 ]}
 
 #: the glGetError codes, value -> canonical name
@@ -644,6 +674,17 @@ _fn("gluPerspective", *_floats("fovy", "aspect", "zNear", "zFar"), doc="fovy in 
 _fn("gluLookAt", *_floats("eyeX", "eyeY", "eyeZ", "centerX", "centerY", "centerZ",
                           "upX", "upY", "upZ"))
 _fn("gluOrtho2D", *_floats("left", "right", "bottom", "top"))
+
+# --- texture-coordinate generation (GL 1.5 §2.11.4), on the active unit
+_TG_SCALAR = Polymorphic("pname", {gl("TEXTURE_GEN_MODE"): _E}, Float())
+for _s in ("i", "f"):
+    _tg = _fn(f"glTexGen{_s}", _p("coord", _E), _p("pname", _E), _p("param", _TG_SCALAR))
+_alias("glTexGend", _tg)
+_tgv = _fn("glTexGenfv", _p("coord", _E), _p("pname", _E), _p("params", _FV),
+           doc="OBJECT_PLANE / EYE_PLANE take 4 values; EYE_PLANE is transformed by the "
+               "inverse of the current modelview")
+_alias("glTexGendv", _tgv)
+_fn("glTexGeniv", _p("coord", _E), _p("pname", _E), _p("params", _IV))
 
 # --- fog (GL 1.5 §3.10; EXT_fog_coord)
 _FOG_SCALAR = Polymorphic("pname", {v: r.type for v, r in FOG_PNAMES.items() if r.count == 1},

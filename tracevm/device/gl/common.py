@@ -107,6 +107,7 @@ class Unit:
     lod_bias: float = 0.0
     texcoord: tuple = (0.0, 0.0, 0.0, 1.0)
     bump_matrix: tuple = (1.0, 0.0, 0.0, 1.0)
+    texgen: list = field(default_factory=list)     # per S, T, R, Q (device/gl/texgen.py)
 
 
 @dataclass

@@ -28,18 +28,19 @@ from .common import (ClientArray, E, GLError, N, TexObject, Unit, _BLEND, _FUNC,
                      _texenv_defaults)
 from .fog import FogState, fog_defaults
 from .fragment import FragmentState
+from .texgen import TexGenState, texgen_defaults
 from .texenv import TexEnvState
 from .textures import TextureState
 from .transform import TransformState
 
 
 class GLDevice(FragmentState, FogState, TransformState, ArrayState, TextureState, TexEnvState,
-               Device):
+               TexGenState, Device):
     api = "gl"
 
     def __init__(self, backend, **kw):
         self.error = "GL_NO_ERROR"
-        self.units = [Unit(texenv=_texenv_defaults()) for _ in range(8)]
+        self.units = [Unit(texenv=_texenv_defaults(), texgen=texgen_defaults()) for _ in range(8)]
         self.active = 0
         self.client_active = 0
         self.textures: dict[int, TexObject] = {}
@@ -262,7 +263,8 @@ class GLDevice(FragmentState, FogState, TransformState, ArrayState, TextureState
         vs = VertexState(modelview=self.stacks["GL_MODELVIEW"][-1].copy(),
                          projection=self.stacks["GL_PROJECTION"][-1].copy(),
                          viewport=(x, y, w, h, self.depth_range[0], self.depth_range[1]), api="gl",
-                         texture_matrices=tex_m, texture_projected=[True] * 8, lighting=lighting)
+                         texture_matrices=tex_m, texture_projected=[True] * 8, lighting=lighting,
+                         texgen=[self.texgen_state(i) for i in range(8)])
         cull = "none"
         if self.enables.get("GL_CULL_FACE"):
             # GL decides facing by the winding in window coordinates (y up) -- the winding as

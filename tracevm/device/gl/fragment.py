@@ -15,7 +15,8 @@ class FragmentState:
         name = self._enum(cap, "capability")
         if E(name) not in spec.ENABLE_CAPS:
             raise _invalid_enum("capability for glEnable/glDisable", E(name))
-        if name in _TARGETS:
+        if name in _TARGETS or name.startswith("GL_TEXTURE_GEN_"):
+            # per-unit enables: the texture targets and coordinate generation (table 6.13)
             u = self.units[self.active]
             (u.enables.add if on else u.enables.discard)(name)
         else:
@@ -29,7 +30,7 @@ class FragmentState:
 
     def glIsEnabled(self, cap):
         name = self._enum(cap, "capability")
-        if name in _TARGETS:
+        if name in _TARGETS or name.startswith("GL_TEXTURE_GEN_"):
             return 1 if name in self.units[self.active].enables else 0
         return 1 if self.enables.get(name) else 0
 
