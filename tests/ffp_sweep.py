@@ -102,3 +102,64 @@ def d3d_fog_traces(cells) -> list:
         lines.append("pd3dDevice->Present(NULL, NULL, NULL, NULL);")
         out.append((kind, idx, "\n".join(lines) + "\n"))
     return out
+
+
+# ---------------------------------------------------------------- texture-coordinate generation
+
+TEXGEN_MODES = ("GL_OBJECT_LINEAR", "GL_EYE_LINEAR", "GL_SPHERE_MAP", "GL_REFLECTION_MAP",
+                "GL_NORMAL_MAP")
+TG_CELL = 16
+
+
+def texgen_cells() -> list:
+    """(s mode, t mode, q mode or None) per cell: every mode on S x every mode on T, each
+    with Q not generated, OBJECT_LINEAR or EYE_LINEAR (the projective divide)."""
+    return [(s, t, q) for q in (None, "GL_OBJECT_LINEAR", "GL_EYE_LINEAR")
+            for s in TEXGEN_MODES for t in TEXGEN_MODES]
+
+
+def texgen_trace(cells) -> str:
+    """Each cell: a viewport of its own, the same lit-normal quad (normals fanned out so the
+    reflection and normal modes vary) under a perspective projection, a repeating brick
+    texture, and the cell's modes with fixed planes."""
+    cols = 16
+    rows = (len(cells) + cols - 1) // cols
+    w, h = cols * TG_CELL, rows * TG_CELL
+    out = [f"tvRenderTarget({w}, {h});",
+           "GLuint tex; glGenTextures(1, &tex); glBindTexture(GL_TEXTURE_2D, tex);",
+           "glTexImage2D(GL_TEXTURE_2D, 0, GL_RGBA8, 32, 32, 0, GL_RGBA, GL_UNSIGNED_BYTE, "
+           "tvQuantizeImage(tvBrickColorImage(32, 32, 2, 2), 8));",
+           "glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);",
+           "glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);",
+           "glEnable(GL_TEXTURE_2D); glTexEnvi(GL_TEXTURE_ENV, GL_TEXTURE_ENV_MODE, GL_REPLACE);",
+           "glClearColor(0, 0, 0, 0); glClear(GL_COLOR_BUFFER_BIT);",
+           "glMatrixMode(GL_PROJECTION); glLoadIdentity(); glFrustum(-0.6, 0.6, -0.6, 0.6, 1, 10);",
+           "glMatrixMode(GL_MODELVIEW); glLoadIdentity();",
+           # planes specified under the identity modelview (eye = these planes)
+           "float ps[] = {0.7, 0.1, 0.0, 0.5}; float pt[] = {0.05, 0.6, 0.2, 0.5};",
+           "float pq[] = {0.0, 0.1, -0.15, 0.6};",
+           "glTexGenfv(GL_S, GL_OBJECT_PLANE, ps); glTexGenfv(GL_S, GL_EYE_PLANE, ps);",
+           "glTexGenfv(GL_T, GL_OBJECT_PLANE, pt); glTexGenfv(GL_T, GL_EYE_PLANE, pt);",
+           "glTexGenfv(GL_Q, GL_OBJECT_PLANE, pq); glTexGenfv(GL_Q, GL_EYE_PLANE, pq);",
+           "glTranslatef(0.1, -0.05, -3.0); glRotatef(25, 1, 0.4, 0);",
+           "glEnable(GL_TEXTURE_GEN_S); glEnable(GL_TEXTURE_GEN_T);"]
+    for i, (s, t, q) in enumerate(cells):
+        x, y = (i % cols) * TG_CELL, (i // cols) * TG_CELL
+        out.append(f"glViewport({x}, {h - y - TG_CELL}, {TG_CELL}, {TG_CELL});")
+        out.append(f"glTexGeni(GL_S, GL_TEXTURE_GEN_MODE, {s}); glTexGeni(GL_T, GL_TEXTURE_GEN_MODE, {t});")
+        if q is None:
+            out.append("glDisable(GL_TEXTURE_GEN_Q);")
+        else:
+            out.append(f"glTexGeni(GL_Q, GL_TEXTURE_GEN_MODE, {q}); glEnable(GL_TEXTURE_GEN_Q);")
+        # two explicit triangles, not GL_QUADS: the generated normal-based coordinates are
+        # not affine over the quad, and GL leaves the quad's split to the implementation
+        # (Mesa draws 0-1-3 / 1-2-3, tracevm 0-1-2 / 0-2-3)
+        out.append("glBegin(GL_TRIANGLES);")
+        corners = (((-1, -1), (-0.5, -0.4)), ((1, -1), (0.6, -0.3)), ((1, 1), (0.4, 0.5)),
+                   ((-1, 1), (-0.3, 0.6)))
+        for k in (0, 1, 2, 0, 2, 3):
+            (vx, vy), (nx, ny) = corners[k]
+            out.append(f"glNormal3f({nx}, {ny}, 1.0); glVertex3f({vx}, {vy}, 0.0);")
+        out.append("glEnd();")
+    out.append("SwapBuffers();")
+    return "\n".join(out) + "\n"

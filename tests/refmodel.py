@@ -414,3 +414,57 @@ def fog_blend(rgba, f, color):
     r, g, b, a = rgba
     return (f * r + (1 - f) * color[0], f * g + (1 - f) * color[1],
             f * b + (1 - f) * color[2], a)
+
+
+# ----------------------------------------------------------------- texgen (GL 1.5 §2.11.4)
+
+def _mat_vec(m, v):
+    return [sum(m[r][c] * v[c] for c in range(len(v))) for r in range(len(m))]
+
+
+def _inv3(m):
+    """Inverse of a 3x3 list matrix by cofactors."""
+    a, b, c = m[0]
+    d, e, f = m[1]
+    g, h, i = m[2]
+    det = a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
+    return [[(e * i - f * h) / det, (c * h - b * i) / det, (b * f - c * e) / det],
+            [(f * g - d * i) / det, (a * i - c * g) / det, (c * d - a * f) / det],
+            [(d * h - e * g) / det, (b * g - a * h) / det, (a * e - b * d) / det]]
+
+
+def texgen_vertex(mode, coord, obj, normal, modelview, plane=None, normalize=False,
+                  local=True):
+    """One generated coordinate (index ``coord`` of s, t, r, q) of one vertex, scalar:
+    ``obj`` (x, y, z, w), ``normal`` (x, y, z), ``modelview`` a 4x4 list (column-vector
+    convention), ``plane`` for the linear modes (the eye plane already p M^-1)."""
+    import math
+    eye = _mat_vec(modelview, list(obj))
+    m3 = [row[:3] for row in modelview[:3]]
+    inv = _inv3(m3)
+    # n' = n M^-1: the row vector n times the inverse
+    ne = [sum(normal[k] * inv[k][c] for k in range(3)) for c in range(3)]
+    if normalize:
+        ln = math.sqrt(sum(x * x for x in ne)) or 1.0
+        ne = [x / ln for x in ne]
+    if mode == "object_linear":
+        return sum(p * o for p, o in zip(plane, obj))
+    if mode == "eye_linear":
+        return sum(p * e for p, e in zip(plane, eye))
+    if local:
+        lu = math.sqrt(sum(x * x for x in eye[:3])) or 1.0
+        u = [x / lu for x in eye[:3]]
+    else:
+        u = [0.0, 0.0, 1.0]
+    nu = sum(a * b for a, b in zip(ne, u))
+    r = [u[k] - 2.0 * ne[k] * nu for k in range(3)]
+    if mode == "sphere_map":
+        m = 2.0 * math.sqrt(r[0] ** 2 + r[1] ** 2 + (r[2] + 1.0) ** 2)
+        return r[coord] / m + 0.5
+    if mode in ("reflection_map", "camera_reflection"):
+        return r[coord] if coord < 3 else 1.0
+    if mode in ("normal_map", "camera_normal"):
+        return ne[coord] if coord < 3 else 1.0
+    if mode == "camera_position":
+        return eye[coord] if coord < 3 else 1.0
+    raise ValueError(mode)

@@ -345,3 +345,21 @@ def test_fog_sweep_d3d_lowered_to_gl_fog(gl):
         inside = [a[(i // ffp.COLS) * ffp.CELL + 1, (i % ffp.COLS) * ffp.CELL + 1] for i in idx]
         assert all(int(p[3]) == 0xCC for p in inside), kind
         assert sum(tuple(p[:3]) != (0xE6, 0x4D, 0x1A) for p in inside) >= len(idx) // 2, kind
+
+
+def test_texgen_sweep_numpy_vs_mesa(gl):
+    # every GL texgen mode on S x every mode on T, each without Q, with an OBJECT_LINEAR Q
+    # and with an EYE_LINEAR Q (the projective divide), on a perspective quad with fanned
+    # normals; whole-cell images, nearest filtering: a coordinate on a texel boundary at a
+    # near-tie may pick the neighbouring texel, so a small budget of pixels is allowed
+    import tracevm.api as tv
+    cells = ffp.texgen_cells()
+    trace = tv.loads(ffp.texgen_trace(cells), "texgen_sweep.trace")
+    a = tv.run(trace).image
+    b = tv.run(trace, backend="gl", gl_driver=DRIVER).image
+    d = np.abs(a.astype(int) - b.astype(int)).max(axis=2)
+    drawn = a[..., 3] > 0
+    assert drawn.sum() > 0.5 * len(cells) * ffp.TG_CELL ** 2 * 0.3
+    off = int((d > TRACE_TOL).sum())
+    assert off <= max(4, int(0.002 * drawn.sum())), (
+        f"{off} of {int(drawn.sum())} pixels differ by more than {TRACE_TOL} (max {int(d.max())})")
