@@ -849,13 +849,17 @@ class GLBackend(Backend):
         for k in range(self.units):
             GL.glActiveTexture(GL.GL_TEXTURE0 + k)
             item = plan.get(k)
+            targets = (GL.GL_TEXTURE_2D, GL.GL_TEXTURE_3D, GL.GL_TEXTURE_CUBE_MAP)
             if item is None:
-                GL.glDisable(GL.GL_TEXTURE_2D)
-                GL.glDisable(GL.GL_TEXTURE_3D)
+                for tg in targets:
+                    GL.glDisable(tg)
                 continue
             tex, target, tu, env, origin = item
-            gl_target = GL.GL_TEXTURE_3D if target == "3d" else GL.GL_TEXTURE_2D
-            GL.glDisable(GL.GL_TEXTURE_3D if target != "3d" else GL.GL_TEXTURE_2D)
+            gl_target = {"3d": GL.GL_TEXTURE_3D, "cube": GL.GL_TEXTURE_CUBE_MAP,
+                         "cube_map": GL.GL_TEXTURE_CUBE_MAP}.get(target, GL.GL_TEXTURE_2D)
+            for tg in targets:
+                if tg != gl_target:
+                    GL.glDisable(tg)
             GL.glEnable(gl_target)
             if tex is None:
                 GL.glBindTexture(GL.GL_TEXTURE_2D, self._dummy)
@@ -950,6 +954,18 @@ class GLBackend(Backend):
         gl_type = GL.GL_UNSIGNED_SHORT if wide else GL.GL_UNSIGNED_BYTE
         name = int(GL.glGenTextures(1))
         GL.glBindTexture(gl_target, name)
+        if gl_target == GL.GL_TEXTURE_CUBE_MAP:
+            # the six faces in GL's order, which is D3DCUBEMAP_FACE_*'s (texture/cube.py)
+            for f, face in enumerate(tex.faces):
+                for lvl, level in enumerate(face.levels):
+                    plane = np.moveaxis(level[list(chans)], 0, -1)
+                    data = np.ascontiguousarray(_to_shorts(plane) if wide else _to_bytes(plane))
+                    _, d, h, w = level.shape
+                    GL.glTexImage2D(GL.GL_TEXTURE_CUBE_MAP_POSITIVE_X + f, lvl, self._e(internal),
+                                    w, h, 0, self._e(fmt), gl_type, data[0])
+            entry = _TexEntry(tex, name, gl_target)
+            self._remember(tex, entry)
+            return entry
         for lvl, level in enumerate(tex.levels):
             plane = np.moveaxis(level[list(chans)], 0, -1)
             data = np.ascontiguousarray(_to_shorts(plane) if wide else _to_bytes(plane))

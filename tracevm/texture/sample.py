@@ -32,6 +32,8 @@ from typing import Optional
 
 import numpy as np
 
+from .cube import face_coords, select_faces
+
 _F32 = np.float32
 
 # ---------------------------------------------------------------- addressing
@@ -580,7 +582,31 @@ def _blend_second_level(out, tex, s, t, r, la, lb, f, min_lin, fns, border, is3d
     return out
 
 
+def _sample_cube(unit, tex, coords, derivs, api, collect=None, channels=None):
+    """A cube map: per fragment the face by the major axis, then each face's fragments as a
+    2D lookup of that face (texture/cube.py)."""
+    face = select_faces(coords)
+    fc, fd = face_coords(coords, face, None if derivs is None else np.asarray(derivs, np.float64))
+    n = coords.shape[1]
+    out = np.zeros((4, n), _F32)
+    for f in np.unique(face).tolist():
+        sel = np.nonzero(face == f)[0]
+        full = sel.size == n
+        val = _sample_texture(unit, tex.faces[f], fc if full else fc[:, sel],
+                              None if fd is None else (fd if full else fd[:, sel]), api,
+                              collect, channels)
+        if full:
+            out = val
+        else:
+            out[:, sel] = val
+    if collect is not None and n:
+        collect["filter"] = f"{collect.get('filter', '')} face {int(face[0])}".strip()
+    return out
+
+
 def _sample_texture(unit, tex, coords, derivs, api, collect=None, channels=None):
+    if tex.target == "cube":
+        return _sample_cube(unit, tex, coords, derivs, api, collect, channels)
     n = coords.shape[1]
     is3d = unit.target == "3d" or tex.target == "3d"
     fns = [_ADDRESS.get(m, _ADDRESS["wrap"]) for m in tuple(unit.address) + ("wrap",) * 3][:3]

@@ -52,7 +52,9 @@ class Texture:
     """A texture image with its mip chain.
 
     levels: list of float32 arrays (4, depth, height, width); level 0 is the largest.
-    base_format: see the module table. target: "2d" or "3d".
+    base_format: see the module table. target: "2d", "3d" or "cube".
+    faces: for a cube map, six 2D Textures in the order +X, -X, +Y, -Y, +Z, -Z (GL 1.5
+        table 3.19; D3DCUBEMAP_FACE_* has the same order); ``levels`` is then face 0's.
     format: the format name as the trace gave it (``"A8R8G8B8"``, ``"GL_RGBA8"``).
     name: a label for dumps (``"texture #1"``, ``"GL texture 3"``).
     """
@@ -65,6 +67,7 @@ class Texture:
     # GL texture-object parameters live with the object (glTexParameter); the GL device
     # stores them here and resolves them into a TextureUnit at draw time.
     params: dict = field(default_factory=dict)
+    faces: Optional[list] = None
     # derived per-level data for the sampler (texture/sample.py ``_compact``), keyed by
     # the level array's id and checked by identity: levels are replaced, never written
     _derived: dict = field(default_factory=dict, repr=False, compare=False)
@@ -90,7 +93,7 @@ class Texture:
         return self.base_format in ("dudv", "dudvl")
 
     def describe(self) -> str:
-        d = f"x{self.depth}" if self.target == "3d" else ""
+        d = f"x{self.depth}" if self.target == "3d" else (" cube" if self.target == "cube" else "")
         return f"{self.width}x{self.height}{d} {self.format or self.base_format}, {len(self.levels)} level(s)"
 
 

@@ -60,6 +60,10 @@ _PIXFMT = {"GL_RGBA": "RGBA", "GL_RGB": "RGB", "GL_BGRA": "BGRA", "GL_BGR": "BGR
            "GL_ALPHA": "A", "GL_LUMINANCE": "L", "GL_LUMINANCE_ALPHA": "LA", "GL_RED": "R",
            "GL_GREEN": "G", "GL_BLUE": "B", "GL_DUDV_ATI": "DUDV", "GL_INTENSITY": "L"}
 _TARGETS = ("GL_TEXTURE_1D", "GL_TEXTURE_2D", "GL_TEXTURE_3D", "GL_TEXTURE_CUBE_MAP")
+#: the six cube-map image targets in face order +X, -X, +Y, -Y, +Z, -Z (GL 1.5 table 3.19)
+CUBE_FACES = ("GL_TEXTURE_CUBE_MAP_POSITIVE_X", "GL_TEXTURE_CUBE_MAP_NEGATIVE_X",
+              "GL_TEXTURE_CUBE_MAP_POSITIVE_Y", "GL_TEXTURE_CUBE_MAP_NEGATIVE_Y",
+              "GL_TEXTURE_CUBE_MAP_POSITIVE_Z", "GL_TEXTURE_CUBE_MAP_NEGATIVE_Z")
 # Matrix stack depths of the reference implementation (GL 1.5 table 6.19 minimums).
 _STACK_DEPTH = {"GL_MODELVIEW": 32, "GL_PROJECTION": 4, "GL_TEXTURE": 4}
 
@@ -96,6 +100,7 @@ class TexObject:
     target: Optional[str] = None
     levels: dict = field(default_factory=dict)   # level -> (rgba (4, d, h, w), base_format, fmt name)
     params: dict = field(default_factory=dict)
+    faces: dict = field(default_factory=dict)    # cube maps: face 0..5 -> {level: entry}
     _cache: Optional[tuple] = None
 
 

@@ -10,7 +10,7 @@ from ...spec import gl as spec
 from ...interp.values import ArrayValue, Ref, deref, flatten
 from ...pipeline.drawcall import TextureUnit
 from ...texture.texture import Texture, expand_gl, generate_mipmaps
-from .common import (GLError, N, TexObject, _MIN, _PIXFMT, _TARGETS, _WRAP, _invalid_enum,
+from .common import (CUBE_FACES, GLError, N, TexObject, _MIN, _PIXFMT, _TARGETS, _WRAP, _invalid_enum,
                      _store_precision)
 
 
@@ -205,17 +205,28 @@ class TextureState:
                 raise GLError("GL_INVALID_VALUE", f"{s} is not a power of two (GL 1.x textures)")
         if (base == "dudv") != (fmt_name == "GL_DUDV_ATI"):
             raise GLError("GL_INVALID_OPERATION", "GL_DUDV_ATI data goes with a DUDV internal format")
+        if t in CUBE_FACES and w != h:
+            raise GLError("GL_INVALID_VALUE", "cube-map faces must be square (GL 1.5 §3.8.1)")
         rgba = self._pixels_to_rgba(pixels, w, h, d, fmt_name, type_name, signed_ok=base == "dudv")
-        obj = self._texture_for(self.units[self.active], t)
-        obj.target = obj.target or t
-        obj.levels[level] = (_store_precision(rgba, base, N(ifmt)), base, N(ifmt) or str(ifmt))
+        entry = (_store_precision(rgba, base, N(ifmt)), base, N(ifmt) or str(ifmt))
+        if t in CUBE_FACES:
+            # a face image belongs to the object bound to GL_TEXTURE_CUBE_MAP
+            obj = self._texture_for(self.units[self.active], "GL_TEXTURE_CUBE_MAP")
+            obj.target = obj.target or "GL_TEXTURE_CUBE_MAP"
+            levels = obj.faces.setdefault(CUBE_FACES.index(t), {})
+        else:
+            obj = self._texture_for(self.units[self.active], t)
+            obj.target = obj.target or t
+            levels = obj.levels
+        levels[level] = entry
         if level == 0 and obj.params.get("GL_GENERATE_MIPMAP"):
-            obj.levels = {0: obj.levels[0]}
+            for k in [k for k in levels if k != 0]:
+                del levels[k]
         obj._cache = None
 
     def glTexImage2D(self, target, level, internalformat, width, height, border, fmt, type_, pixels):
-        self._tex_image({"GL_TEXTURE_2D"}, 2, target, level, internalformat, width, height, 1,
-                        border, fmt, type_, pixels)
+        self._tex_image({"GL_TEXTURE_2D", *CUBE_FACES}, 2, target, level, internalformat, width,
+                        height, 1, border, fmt, type_, pixels)
 
     def glTexImage3D(self, target, level, internalformat, width, height, depth, border, fmt, type_, pixels):
         self._tex_image({"GL_TEXTURE_3D"}, 3, target, level, internalformat, width, height, depth,
@@ -244,36 +255,66 @@ class TextureState:
             return obj.params[name]
         return spec.TEXPARAM_BY_NAME[name].default
 
+    def _chain(self, obj: TexObject, levels: dict):
+        """The mip chain of one image set (a 2D/3D object, or one cube face): a list of
+        (4, d, h, w) arrays, or None when the filter needs mipmaps the set lacks (GL 1.5
+        §3.8.10 completeness)."""
+        rgba0, base, fname = levels[0]
+        minf = N(self._param(obj, "GL_TEXTURE_MIN_FILTER"))
+        mipmapped = _MIN.get(minf, ("linear", "none"))[1] != "none"
+        if obj.params.get("GL_GENERATE_MIPMAP") and len(levels) == 1:
+            return generate_mipmaps(rgba0)
+        chain = [rgba0]
+        c = rgba0
+        while max(c.shape[1:]) > 1:
+            nxt = levels.get(len(chain))
+            want = tuple(max(s // 2, 1) for s in c.shape[1:])
+            if nxt is None or nxt[0].shape[1:] != want or nxt[1] != base:
+                break
+            chain.append(nxt[0])
+            c = nxt[0]
+        if mipmapped and max(c.shape[1:]) != 1:
+            return None
+        return chain
+
     def _resolve_texture(self, obj: TexObject) -> Optional[Texture]:
-        """The Texture of a complete object, or None (GL 1.5 §3.8.10 completeness)."""
+        """The Texture of a complete object, or None (GL 1.5 §3.8.10 completeness; a cube
+        map is "cube complete" when its six level-0 faces share one size and format)."""
         if obj._cache is not None:
             return obj._cache[0]
         tex = None
-        if 0 in obj.levels:
-            rgba0, base, fname = obj.levels[0]
-            minf = N(self._param(obj, "GL_TEXTURE_MIN_FILTER"))
-            mipmapped = _MIN.get(minf, ("linear", "none"))[1] != "none"
-            if obj.params.get("GL_GENERATE_MIPMAP") and len(obj.levels) == 1:
-                chain = generate_mipmaps(rgba0)
-            else:
-                chain = [rgba0]
-                c = rgba0
-                while max(c.shape[1:]) > 1:
-                    nxt = obj.levels.get(len(chain))
-                    want = tuple(max(s // 2, 1) for s in c.shape[1:])
-                    if nxt is None or nxt[0].shape[1:] != want or nxt[1] != base:
-                        break
-                    chain.append(nxt[0])
-                    c = nxt[0]
-                complete = max(c.shape[1:]) == 1
-                if mipmapped and not complete:
-                    obj._cache = (None,)
-                    return None
-            levels = [expand_gl(base, lv) for lv in chain]
-            tex = Texture(levels=levels, base_format=base, target="3d" if obj.target == "GL_TEXTURE_3D" else "2d",
-                          format=fname, name=f"GL texture {obj.name}")
+        if obj.target == "GL_TEXTURE_CUBE_MAP":
+            tex = self._resolve_cube(obj)
+        elif 0 in obj.levels:
+            chain = self._chain(obj, obj.levels)
+            if chain is not None:
+                _, base, fname = obj.levels[0]
+                levels = [expand_gl(base, lv) for lv in chain]
+                tex = Texture(levels=levels, base_format=base,
+                              target="3d" if obj.target == "GL_TEXTURE_3D" else "2d",
+                              format=fname, name=f"GL texture {obj.name}")
         obj._cache = (tex,)
         return tex
+
+    def _resolve_cube(self, obj: TexObject) -> Optional[Texture]:
+        if sorted(obj.faces) != list(range(6)) or any(0 not in f for f in obj.faces.values()):
+            return None
+        first = obj.faces[0][0]
+        if any(f[0][0].shape != first[0].shape or f[0][1] != first[1] for f in obj.faces.values()):
+            return None
+        faces = []
+        for k in range(6):
+            chain = self._chain(obj, obj.faces[k])
+            if chain is None:
+                return None
+            faces.append(Texture(levels=[expand_gl(first[1], lv) for lv in chain],
+                                 base_format=first[1], target="2d", format=first[2],
+                                 name=f"GL texture {obj.name} {CUBE_FACES[k][23:]}"))
+        n = min(len(f.levels) for f in faces)
+        for f in faces:
+            f.levels = f.levels[:n]
+        return Texture(levels=faces[0].levels, base_format=first[1], target="cube",
+                       format=first[2], name=f"GL texture {obj.name}", faces=faces)
 
     # ------------------------------------------------------------ the texture of a unit at a draw
 
@@ -282,7 +323,7 @@ class TextureState:
         # Priority among enabled targets: cube map > 3D > 2D > 1D (GL 1.5 §3.8.15).
         for t in ("GL_TEXTURE_CUBE_MAP", "GL_TEXTURE_3D", "GL_TEXTURE_2D", "GL_TEXTURE_1D"):
             if t in u.enables:
-                if t in ("GL_TEXTURE_CUBE_MAP", "GL_TEXTURE_1D"):
+                if t == "GL_TEXTURE_1D":
                     self.warn(f"unit {i}: {t} is not modelled; the unit is treated as disabled")
                     return None, None, None
                 obj = self._texture_for(u, t)
