@@ -163,3 +163,58 @@ def texgen_trace(cells) -> str:
         out.append("glEnd();")
     out.append("SwapBuffers();")
     return "\n".join(out) + "\n"
+
+
+# ---------------------------------------------------------------- cube maps
+
+CUBE_SIZE = 8
+
+
+def cube_directions(seed: int = 2001) -> list:
+    """Directions over every face: random ones, and for each face points near its edges and
+    corners on both sides (ratios 0.97 and 1.03 of the major axis, off any exact tie)."""
+    import random
+    rng = random.Random(seed)
+    out = []
+    for _ in range(160):
+        v = [rng.gauss(0, 1) for _ in range(3)]
+        out.append(tuple(round(x, 4) for x in v))
+    for axis in range(3):
+        for sign in (1.0, -1.0):
+            for a, b in ((0.0, 0.0), (0.97, 0.1), (-0.97, -0.2), (0.15, 0.97), (0.3, -0.97),
+                         (0.97, 0.97), (-0.96, 0.97), (1.03, 0.3), (-0.2, 1.03), (1.03, -1.02)):
+                v = [0.0, 0.0, 0.0]
+                v[axis] = 2.0 * sign
+                o = [k for k in range(3) if k != axis]
+                v[o[0]], v[o[1]] = 2.0 * a + 0.0013, 2.0 * b - 0.0021
+                out.append(tuple(v))
+    return out
+
+
+def cube_trace(dirs) -> str:
+    """One cell per direction: a quad whose vertices all carry the direction, read NEAREST
+    from a cube map whose face f texel (i, j) is (32 i, 32 j, 40 f): the cell's colour names
+    the face and texel the lookup chose."""
+    w, h = grid(len(dirs))
+    out = [f"tvRenderTarget({w}, {h});", "GLuint c; glGenTextures(1, &c);",
+           "glBindTexture(GL_TEXTURE_CUBE_MAP, c);"]
+    names = ("POSITIVE_X", "NEGATIVE_X", "POSITIVE_Y", "NEGATIVE_Y", "POSITIVE_Z", "NEGATIVE_Z")
+    for f, nm in enumerate(names):
+        px = ", ".join(f"{32 * i}, {32 * j}, {40 * f}, 255"
+                       for j in range(CUBE_SIZE) for i in range(CUBE_SIZE))
+        out.append(f"{{ GLubyte p[] = {{{px}}}; glTexImage2D(GL_TEXTURE_CUBE_MAP_{nm}, 0, GL_RGBA8, "
+                   f"{CUBE_SIZE}, {CUBE_SIZE}, 0, GL_RGBA, GL_UNSIGNED_BYTE, p); }}")
+    out += ["glTexParameteri(GL_TEXTURE_CUBE_MAP, GL_TEXTURE_MIN_FILTER, GL_NEAREST);",
+            "glTexParameteri(GL_TEXTURE_CUBE_MAP, GL_TEXTURE_MAG_FILTER, GL_NEAREST);",
+            "glTexParameteri(GL_TEXTURE_CUBE_MAP, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);",
+            "glTexParameteri(GL_TEXTURE_CUBE_MAP, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);",
+            "glEnable(GL_TEXTURE_CUBE_MAP); glTexEnvi(GL_TEXTURE_ENV, GL_TEXTURE_ENV_MODE, GL_REPLACE);",
+            f"glMatrixMode(GL_PROJECTION); glLoadIdentity(); glOrtho(0, {w}, 0, {h}, -1, 1);",
+            "glMatrixMode(GL_MODELVIEW); glLoadIdentity();", "glBegin(GL_QUADS);"]
+    for i, (x, y, z) in enumerate(dirs):
+        cx, cy = (i % COLS) * CELL, (i // COLS) * CELL
+        out.append(f"glTexCoord3f({x}, {y}, {z});")
+        for qx, qy in ((0, 0), (CELL, 0), (CELL, CELL), (0, CELL)):
+            out.append(f"glVertex2f({cx + qx}, {cy + qy});")
+    out += ["glEnd();", "SwapBuffers();"]
+    return "\n".join(out) + "\n"

@@ -468,3 +468,18 @@ def texgen_vertex(mode, coord, obj, normal, modelview, plane=None, normalize=Fal
     if mode == "camera_position":
         return eye[coord] if coord < 3 else 1.0
     raise ValueError(mode)
+
+
+# ----------------------------------------------------------------- cube maps (GL 1.5 table 3.19)
+
+def cube_lookup(rx, ry, rz):
+    """(face, s, t) for a direction: the major axis (ties X, then Y, then Z), then the
+    table's s_c, t_c, m_a and s = (s_c/|m_a| + 1)/2, t = (t_c/|m_a| + 1)/2."""
+    ax, ay, az = abs(rx), abs(ry), abs(rz)
+    if ax >= ay and ax >= az:
+        face, sc, tc, ma = (0, -rz, -ry, ax) if rx >= 0 else (1, rz, -ry, ax)
+    elif ay >= az:
+        face, sc, tc, ma = (2, rx, rz, ay) if ry >= 0 else (3, rx, -rz, ay)
+    else:
+        face, sc, tc, ma = (4, rx, -ry, az) if rz >= 0 else (5, -rx, -ry, az)
+    return face, (sc / ma + 1.0) / 2.0, (tc / ma + 1.0) / 2.0

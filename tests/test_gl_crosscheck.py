@@ -363,3 +363,25 @@ def test_texgen_sweep_numpy_vs_mesa(gl):
     off = int((d > TRACE_TOL).sum())
     assert off <= max(4, int(0.002 * drawn.sum())), (
         f"{off} of {int(drawn.sum())} pixels differ by more than {TRACE_TOL} (max {int(d.max())})")
+
+
+def test_cube_map_sweep_faces_and_edges_numpy_vs_mesa(gl):
+    # face selection and face coordinates by table 3.19 on every face, near its edges and
+    # corners on both sides: each cell's texel (face and i, j) must be Mesa's
+    import tracevm.api as tv
+    import refmodel as ref
+    dirs = ffp.cube_directions()
+    trace = tv.loads(ffp.cube_trace(dirs), "cube_sweep.trace")
+    a = tv.run(trace).image
+    b = tv.run(trace, backend="gl", gl_driver=DRIVER).image
+    bad = _ffp_cells_agree(a, b, range(len(dirs)), lambda i: dirs[i], 0)
+    assert not bad, f"{len(bad)} of {len(dirs)} cube lookups differ: {bad[:8]}"
+    # and both are the reference model's texel
+    n = ffp.CUBE_SIZE
+    for i, d in enumerate(dirs):
+        f, s, t = ref.cube_lookup(*d)
+        want = (32 * min(int(s * n), n - 1), 32 * min(int(t * n), n - 1), 40 * f)
+        # the trace's cells count up from the bottom (GL window y); the image is top row first
+        y = a.shape[0] - (i // ffp.COLS) * ffp.CELL - 2
+        x = (i % ffp.COLS) * ffp.CELL + 1
+        assert tuple(int(v) for v in a[y, x, :3]) == want, (d, tuple(a[y, x, :3]), want)

@@ -599,7 +599,8 @@ class D3DDevice(Device):
         au = _ADDRESS.get(enums.name_of("D3DTADDRESS", st["D3DTSS_ADDRESSU"]), "wrap")
         av = _ADDRESS.get(enums.name_of("D3DTADDRESS", st["D3DTSS_ADDRESSV"]), "wrap")
         tci = st["D3DTSS_TEXCOORDINDEX"]
-        return TextureUnit(texture=tex, target="2d", coord_set=tci & 0xFFFF, min_filter=minf_,
+        return TextureUnit(texture=tex, target=tex.target if tex is not None else "2d",
+                           coord_set=tci & 0xFFFF, min_filter=minf_,
                            mag_filter=magf, mip_filter=mipf, address=(au, av, "wrap"),
                            border_color=d3dcolor(st["D3DTSS_BORDERCOLOR"]),
                            lod_bias=float(st["D3DTSS_MIPMAPLODBIAS"]),

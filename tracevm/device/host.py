@@ -265,6 +265,24 @@ class Host:
         h, w = img.rgba.shape[:2]
         return self._texture(f, _encode_d3d(f, img.rgba.reshape(-1, 4)), w, h)
 
+    def tvCubeTextureFromImages(self, px, nx, py, ny, pz, nz, fmt):
+        f = self._format(fmt)
+        faces = []
+        size = None
+        for k, im in enumerate((px, nx, py, ny, pz, nz)):
+            img = self._obj(im, Image, f"cube face {k}")
+            if img.rgba.ndim != 3:
+                raise self.fail("cube faces are 2D images; this one is a volume")
+            h, w = img.rgba.shape[:2]
+            if w != h or (size is not None and w != size):
+                raise self.fail(f"cube face {k} is {w}x{h}: the six faces must be square and "
+                                f"of one size")
+            size = w
+            faces.append(self._texture(f, _encode_d3d(f, img.rgba.reshape(-1, 4)), w, h))
+        first = faces[0]
+        return Texture(levels=first.levels, base_format=first.base_format, format=f,
+                       name=f"cube texture #{self.texture_count}", target="cube", faces=faces)
+
     def tvSetTextureLevel(self, texture, level, texels):
         tex = self._obj(texture, Texture, "the texture")
         k = self._int(level, "level")
@@ -286,6 +304,12 @@ class Host:
 
     def tvGenerateMipmaps(self, texture):
         tex = self._obj(texture, Texture, "the texture")
+        if tex.faces is not None:
+            # a cube texture: every face gets its chain (mip filtering then works per face)
+            for f in tex.faces:
+                f.levels = generate_mipmaps(f.levels[0])
+            tex.levels = tex.faces[0].levels
+            return
         tex.levels = generate_mipmaps(tex.levels[0])
 
     def tvImage(self, path):

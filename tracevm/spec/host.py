@@ -38,6 +38,11 @@ _LIST = [
        doc="A D3D A8R8G8B8 texture from a PNG; its top row is v = 0."),
     _h("tvTextureFromImage", _p("image", _I), _p("format", Any_()), ret=_T,
        doc="A D3D texture of the given format from an image (signed formats take R, G in [-1, 1])."),
+    _h("tvCubeTextureFromImages", _p("positiveX", _I), _p("negativeX", _I), _p("positiveY", _I),
+       _p("negativeY", _I), _p("positiveZ", _I), _p("negativeZ", _I), _p("format", Any_()),
+       ret=_T,
+       doc="A DX7 cube texture (DDSCAPS2_CUBEMAP) from six square images of one size, in "
+           "D3DCUBEMAP_FACE_* order; each face's top row is v = 0. SetTexture binds it."),
     _h("tvSetTextureLevel", _p("texture", _T), _p("level", Int()), _p("texels", Array(Int())),
        doc="Give a D3D texture mip level `level` (1 = half size, ...) from packed texels in its "
            "format; levels must be set in order."),
