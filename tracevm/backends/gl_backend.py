@@ -849,13 +849,13 @@ class GLBackend(Backend):
         for k in range(self.units):
             GL.glActiveTexture(GL.GL_TEXTURE0 + k)
             item = plan.get(k)
-            targets = (GL.GL_TEXTURE_2D, GL.GL_TEXTURE_3D, GL.GL_TEXTURE_CUBE_MAP)
+            targets = (GL.GL_TEXTURE_1D, GL.GL_TEXTURE_2D, GL.GL_TEXTURE_3D, GL.GL_TEXTURE_CUBE_MAP)
             if item is None:
                 for tg in targets:
                     GL.glDisable(tg)
                 continue
             tex, target, tu, env, origin = item
-            gl_target = {"3d": GL.GL_TEXTURE_3D, "cube": GL.GL_TEXTURE_CUBE_MAP,
+            gl_target = {"1d": GL.GL_TEXTURE_1D, "3d": GL.GL_TEXTURE_3D, "cube": GL.GL_TEXTURE_CUBE_MAP,
                          "cube_map": GL.GL_TEXTURE_CUBE_MAP}.get(target, GL.GL_TEXTURE_2D)
             for tg in targets:
                 if tg != gl_target:
@@ -973,6 +973,9 @@ class GLBackend(Backend):
             if gl_target == GL.GL_TEXTURE_3D:
                 GL.glTexImage3D(gl_target, lvl, self._e(internal), w, h, d, 0, self._e(fmt),
                                 gl_type, data)
+            elif gl_target == GL.GL_TEXTURE_1D:
+                GL.glTexImage1D(gl_target, lvl, self._e(internal), w, 0, self._e(fmt), gl_type,
+                                np.ascontiguousarray(data[0, 0]))
             else:
                 GL.glTexImage2D(gl_target, lvl, self._e(internal), w, h, 0, self._e(fmt),
                                 gl_type, data[0])

@@ -612,6 +612,9 @@ _fn("glTexParameterf", _p("target", _E), _p("pname", _E), _p("param", _TEXPARAM_
 _fn("glTexParameteriv", _p("target", _E), _p("pname", _E), _p("params", _IV))
 _fn("glTexParameterfv", _p("target", _E), _p("pname", _E), _p("params", _FV))
 # internalformat is GLint in GL 1.x (1..4 or an enum): Enum accepts plain numbers
+_fn("glTexImage1D", _p("target", _E), _p("level", _I), _p("internalformat", _E),
+    _p("width", _I), _p("border", _I), _p("format", _E), _p("type", _E),
+    _p("pixels", Any_()), doc="a row of texels; s only (GL 1.5 §3.8.1)")
 _fn("glTexImage2D", _p("target", _E), _p("level", _I), _p("internalformat", _E),
     _p("width", _I), _p("height", _I), _p("border", _I), _p("format", _E), _p("type", _E),
     _p("pixels", Any_()), doc="pixels: brace list, array, NULL or tvImage(...); rows bottom-up")

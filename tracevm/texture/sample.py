@@ -607,6 +607,15 @@ def _sample_cube(unit, tex, coords, derivs, api, collect=None, channels=None):
 def _sample_texture(unit, tex, coords, derivs, api, collect=None, channels=None):
     if tex.target == "cube":
         return _sample_cube(unit, tex, coords, derivs, api, collect, channels)
+    if tex.target == "1d":
+        # a 1D texture is a one-row 2D image read at the row's centre: only s addresses it
+        # and only s's derivatives set the level of detail (GL 1.5 §3.8.8, rho from du/dx)
+        coords = np.array(coords, _F32)
+        coords[1] = 0.5
+        if derivs is not None:
+            derivs = np.array(derivs, _F32)
+            derivs[1] = 0.0
+            derivs[4] = 0.0
     n = coords.shape[1]
     is3d = unit.target == "3d" or tex.target == "3d"
     fns = [_ADDRESS.get(m, _ADDRESS["wrap"]) for m in tuple(unit.address) + ("wrap",) * 3][:3]

@@ -224,6 +224,10 @@ class TextureState:
                 del levels[k]
         obj._cache = None
 
+    def glTexImage1D(self, target, level, internalformat, width, border, fmt, type_, pixels):
+        self._tex_image({"GL_TEXTURE_1D"}, 1, target, level, internalformat, width, 1, 1,
+                        border, fmt, type_, pixels)
+
     def glTexImage2D(self, target, level, internalformat, width, height, border, fmt, type_, pixels):
         self._tex_image({"GL_TEXTURE_2D", *CUBE_FACES}, 2, target, level, internalformat, width,
                         height, 1, border, fmt, type_, pixels)
@@ -291,7 +295,7 @@ class TextureState:
                 _, base, fname = obj.levels[0]
                 levels = [expand_gl(base, lv) for lv in chain]
                 tex = Texture(levels=levels, base_format=base,
-                              target="3d" if obj.target == "GL_TEXTURE_3D" else "2d",
+                              target={"GL_TEXTURE_3D": "3d", "GL_TEXTURE_1D": "1d"}.get(obj.target, "2d"),
                               format=fname, name=f"GL texture {obj.name}")
         obj._cache = (tex,)
         return tex
@@ -323,9 +327,6 @@ class TextureState:
         # Priority among enabled targets: cube map > 3D > 2D > 1D (GL 1.5 §3.8.15).
         for t in ("GL_TEXTURE_CUBE_MAP", "GL_TEXTURE_3D", "GL_TEXTURE_2D", "GL_TEXTURE_1D"):
             if t in u.enables:
-                if t == "GL_TEXTURE_1D":
-                    self.warn(f"unit {i}: {t} is not modelled; the unit is treated as disabled")
-                    return None, None, None
                 obj = self._texture_for(u, t)
                 return t, obj, self._resolve_texture(obj)
         return None, None, None
