@@ -218,3 +218,63 @@ def cube_trace(dirs) -> str:
             out.append(f"glVertex2f({cx + qx}, {cy + qy});")
     out += ["glEnd();", "SwapBuffers();"]
     return "\n".join(out) + "\n"
+
+
+# ---------------------------------------------------------------- stencil
+
+STENCIL_FUNCS = ("NEVER", "LESS", "EQUAL", "LEQUAL", "GREATER", "NOTEQUAL", "GEQUAL", "ALWAYS")
+STENCIL_OPS = ("KEEP", "ZERO", "REPLACE", "INCR", "DECR", "INVERT", "INCR_WRAP", "DECR_WRAP")
+_GL_TO_OP = {"KEEP": "keep", "ZERO": "zero", "REPLACE": "replace", "INCR": "incr_sat",
+             "DECR": "decr_sat", "INVERT": "invert", "INCR_WRAP": "incr_wrap",
+             "DECR_WRAP": "decr_wrap"}
+
+
+def stencil_cells(seed: int = 2002) -> list:
+    """(init, func, ref, mask, writemask, sfail, zfail, zpass, depth_pass) per cell: every
+    function x every operation in each of the three slots, values at the 0 / 255 edges and
+    in between, masks and write masks partial and full, the depth test passing and failing."""
+    import random
+    rng = random.Random(seed)
+    vals = (0, 1, 127, 128, 254, 255, 0x5A, 0xA5)
+    masks = (0xFF, 0x0F, 0xF0, 0x3C, 0x01)
+    cells = []
+    for fi, func in enumerate(STENCIL_FUNCS):
+        for oi, op in enumerate(STENCIL_OPS):
+            for dp in (True, False):
+                other = STENCIL_OPS[(oi + 3) % 8]
+                slots = [op, other, STENCIL_OPS[(oi + 5) % 8]]
+                rng.shuffle(slots)
+                cells.append((rng.choice(vals), func, rng.choice(vals + (300, -4)),
+                              rng.choice(masks), rng.choice(masks), *slots, dp))
+    return cells
+
+
+def stencil_trace(cells) -> str:
+    """Per cell: a quad writing the initial stencil (ALWAYS / REPLACE, depth off), a depth
+    quad at z 0.5, then the cell's quad at z 0.25 (passes LESS) or 0.75 (fails) with the
+    cell's stencil state, red where it survives."""
+    w, h = grid(len(cells))
+    out = [f"tvRenderTarget({w}, {h});", "glClearColor(0, 0, 0, 0); glClearDepth(1.0);",
+           "glClearStencil(0); glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT | GL_STENCIL_BUFFER_BIT);",
+           f"glMatrixMode(GL_PROJECTION); glLoadIdentity(); glOrtho(0, {w}, 0, {h}, 0, -1);",
+           "glMatrixMode(GL_MODELVIEW); glLoadIdentity(); glEnable(GL_STENCIL_TEST);",
+           "glDepthFunc(GL_LESS);"]
+
+    def quad(x, y, z):
+        return ("glBegin(GL_QUADS); " + " ".join(
+            f"glVertex3f({x + qx}, {y + qy}, {z});" for qx, qy in ((0, 0), (CELL, 0), (CELL, CELL), (0, CELL)))
+            + " glEnd();")
+
+    for i, (init, func, ref, mask, wm, sf, zf, zp, dp) in enumerate(cells):
+        x, y = (i % COLS) * CELL, (i // COLS) * CELL
+        out.append("glDisable(GL_DEPTH_TEST); glStencilMask(0xFF); glColorMask(0, 0, 0, 0);")
+        out.append(f"glStencilFunc(GL_ALWAYS, {init}, 0xFF); glStencilOp(GL_KEEP, GL_KEEP, GL_REPLACE);")
+        out.append(quad(x, y, 0.5))
+        out.append("glEnable(GL_DEPTH_TEST); glStencilOp(GL_KEEP, GL_KEEP, GL_KEEP);")
+        out.append(quad(x, y, 0.5))
+        out.append("glColorMask(1, 1, 1, 1); glColor3f(1, 0, 0);")
+        out.append(f"glStencilFunc(GL_{func}, {ref}, {mask}); glStencilMask({wm});")
+        out.append(f"glStencilOp(GL_{sf}, GL_{zf}, GL_{zp});")
+        out.append(quad(x, y, 0.25 if dp else 0.75))
+    out.append("SwapBuffers();")
+    return "\n".join(out) + "\n"

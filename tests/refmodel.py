@@ -483,3 +483,29 @@ def cube_lookup(rx, ry, rz):
     else:
         face, sc, tc, ma = (4, rx, -ry, az) if rz >= 0 else (5, -rx, -ry, az)
     return face, (sc / ma + 1.0) / 2.0, (tc / ma + 1.0) / 2.0
+
+
+# ----------------------------------------------------------------- stencil (GL 1.5 §4.1.5)
+
+def _cmp(func, a, b):
+    return {"never": False, "less": a < b, "lequal": a <= b, "greater": a > b,
+            "gequal": a >= b, "equal": a == b, "notequal": a != b, "always": True}[func]
+
+
+def stencil_op(op, s, ref):
+    return {"keep": s, "zero": 0, "replace": ref, "invert": (~s) & 255,
+            "incr_sat": min(s + 1, 255), "decr_sat": max(s - 1, 0),
+            "incr_wrap": (s + 1) % 256, "decr_wrap": (s - 1) % 256}[op]
+
+
+def stencil_fragment(stored, func, ref, mask, writemask, sfail, zfail, zpass, depth_pass):
+    """One fragment: (new stored value, fragment survives)."""
+    ref = min(max(ref, 0), 255)
+    if not _cmp(func, ref & mask, stored & mask):
+        op, ok = sfail, False
+    elif not depth_pass:
+        op, ok = zfail, False
+    else:
+        op, ok = zpass, True
+    v = stencil_op(op, stored, ref)
+    return (stored & ~writemask & 255) | (v & writemask), ok

@@ -385,3 +385,29 @@ def test_cube_map_sweep_faces_and_edges_numpy_vs_mesa(gl):
         y = a.shape[0] - (i // ffp.COLS) * ffp.CELL - 2
         x = (i % ffp.COLS) * ffp.CELL + 1
         assert tuple(int(v) for v in a[y, x, :3]) == want, (d, tuple(a[y, x, :3]), want)
+
+
+def test_stencil_sweep_numpy_vs_mesa_and_the_model(gl):
+    # every stencil function x every operation (in each slot) x depth pass/fail x masks
+    # and write masks: the stencil buffer read back from both, and the scalar model
+    import tracevm.api as tv
+    import refmodel as ref
+    from tracevm.backends.numpy_backend import NumpyBackend
+    cells = ffp.stencil_cells()
+    trace = tv.loads(ffp.stencil_trace(cells), "stencil_sweep.trace")
+    nb = NumpyBackend()
+    a = tv.run(trace, backend=nb).image
+    b = tv.run(trace, backend=gl).image
+    sa, sb = nb.read_stencil(), gl.read_stencil()
+    h = sa.shape[0]
+    bad = []
+    for i, (init, func, r, mask, wm, sf, zf, zp, dp) in enumerate(cells):
+        y = h - (i // ffp.COLS) * ffp.CELL - 2           # cells count up from the bottom
+        x = (i % ffp.COLS) * ffp.CELL + 1
+        want, ok = ref.stencil_fragment(init, func.lower(), r, mask, wm, ffp._GL_TO_OP[sf],
+                                        ffp._GL_TO_OP[zf], ffp._GL_TO_OP[zp], dp)
+        got = (int(sa[y, x]), int(sb[y, x]), int(a[y, x, 0]), int(b[y, x, 0]))
+        if got != (want, want, 255 * ok, 255 * ok):
+            bad.append((cells[i], got, (want, ok)))
+    assert not bad, f"{len(bad)} of {len(cells)} stencil setups differ: {bad[:6]}"
+    assert len(cells) == 128

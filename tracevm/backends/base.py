@@ -28,9 +28,13 @@ class Backend(ABC):
 
     @abstractmethod
     def clear(self, color: Optional[tuple], depth: Optional[float],
-              rect: Optional[tuple] = None) -> None:
-        """Clear colour (RGBA floats) and/or depth. ``rect`` is ``(x0, y0, x1, y1)`` in
-        screen pixels, top-left origin, exclusive end; ``None`` clears everything."""
+              rect: Optional[tuple] = None, stencil: Optional[int] = None,
+              stencil_mask: int = 0xFF) -> None:
+        """Clear colour (RGBA floats), depth and/or the 8-bit stencil (through
+        ``stencil_mask``). ``rect`` is ``(x0, y0, x1, y1)`` in screen pixels, top-left
+        origin, exclusive end; ``None`` clears everything. Devices pass ``stencil`` only
+        when a stencil clear is asked for, so a backend without a stencil buffer may take
+        the older three-argument form."""
 
     @abstractmethod
     def draw(self, call: DrawCall) -> None:

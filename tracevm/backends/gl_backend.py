@@ -224,8 +224,10 @@ class GLBackend(Backend):
         GL.glRenderbufferStorage(GL.GL_RENDERBUFFER, GL.GL_RGBA8, width, height)
         GL.glFramebufferRenderbuffer(GL.GL_FRAMEBUFFER, GL.GL_COLOR_ATTACHMENT0, GL.GL_RENDERBUFFER, self._color_rb)
         GL.glBindRenderbuffer(GL.GL_RENDERBUFFER, self._depth_rb)
-        GL.glRenderbufferStorage(GL.GL_RENDERBUFFER, GL.GL_DEPTH_COMPONENT24, width, height)
-        GL.glFramebufferRenderbuffer(GL.GL_FRAMEBUFFER, GL.GL_DEPTH_ATTACHMENT, GL.GL_RENDERBUFFER, self._depth_rb)
+        # 24-bit depth and the 8-bit stencil buffer the pipeline models (pipeline/stencil.py)
+        GL.glRenderbufferStorage(GL.GL_RENDERBUFFER, GL.GL_DEPTH24_STENCIL8, width, height)
+        GL.glFramebufferRenderbuffer(GL.GL_FRAMEBUFFER, GL.GL_DEPTH_STENCIL_ATTACHMENT,
+                                     GL.GL_RENDERBUFFER, self._depth_rb)
         status = GL.glCheckFramebufferStatus(GL.GL_FRAMEBUFFER)
         if status != GL.GL_FRAMEBUFFER_COMPLETE:
             self._fail(f"framebuffer incomplete (0x{int(status):04X}) at {width}x{height}")
@@ -233,7 +235,7 @@ class GLBackend(Backend):
         GL.glReadBuffer(GL.GL_COLOR_ATTACHMENT0)
         self.width, self.height = width, height
         self._flipped = False
-        self.clear((0.0, 0.0, 0.0, 0.0), 1.0)
+        self.clear((0.0, 0.0, 0.0, 0.0), 1.0, stencil=0)
         self._check("resize")
 
     def _ensure_target(self):
@@ -241,10 +243,14 @@ class GLBackend(Backend):
         if self._fbo is None:
             self.resize(256, 256)   # contract §1 default size
 
-    def clear(self, color, depth, rect=None) -> None:
+    def clear(self, color, depth, rect=None, stencil=None, stencil_mask=0xFF) -> None:
         self._ensure_target()
         GL = self.GL
         bits = 0
+        if stencil is not None:
+            GL.glStencilMask(int(stencil_mask) & 0xFF)
+            GL.glClearStencil(int(stencil) & 0xFF)
+            bits |= GL.GL_STENCIL_BUFFER_BIT
         if color is not None:
             GL.glColorMask(True, True, True, True)
             GL.glClearColor(*[float(c) for c in color])
@@ -278,6 +284,18 @@ class GLBackend(Backend):
         if self._flipped:
             return img.copy()
         return img[::-1].copy()   # GL rows are bottom first; frames are top row first
+
+    def read_stencil(self) -> np.ndarray:
+        """The stencil buffer as (height, width) uint8, top row first."""
+        self._ensure_target()
+        GL = self.GL
+        GL.glFinish()
+        GL.glPixelStorei(GL.GL_PACK_ALIGNMENT, 1)
+        data = GL.glReadPixels(0, 0, self.width, self.height, GL.GL_STENCIL_INDEX,
+                               GL.GL_UNSIGNED_BYTE)
+        img = np.frombuffer(data, np.uint8).reshape(self.height, self.width)
+        self._check("read stencil")
+        return img.copy() if self._flipped else img[::-1].copy()
 
     def _orient(self, flipped: bool) -> None:
         """Make memory row 0 the screen's top (``flipped``) or bottom, flipping the current
@@ -469,6 +487,17 @@ class GLBackend(Backend):
         else:
             GL.glDisable(GL.GL_BLEND)
         GL.glColorMask(*[bool(m) for m in r.color_mask])
+        if getattr(r, "stencil_test", False):
+            ops = {"keep": GL.GL_KEEP, "zero": GL.GL_ZERO, "replace": GL.GL_REPLACE,
+                   "incr_sat": GL.GL_INCR, "decr_sat": GL.GL_DECR, "invert": GL.GL_INVERT,
+                   "incr_wrap": GL.GL_INCR_WRAP, "decr_wrap": GL.GL_DECR_WRAP}
+            GL.glEnable(GL.GL_STENCIL_TEST)
+            GL.glStencilFunc(self._e(_FUNCS[r.stencil_func]), int(r.stencil_ref) & 0xFF,
+                             int(r.stencil_mask) & 0xFF)
+            GL.glStencilOp(ops[r.stencil_fail], ops[r.stencil_zfail], ops[r.stencil_zpass])
+            GL.glStencilMask(int(r.stencil_write_mask) & 0xFF)
+        else:
+            GL.glDisable(GL.GL_STENCIL_TEST)
         GL.glLineWidth(float(r.line_width))
         GL.glPointSize(float(r.point_size))
         GL.glDisable(GL.GL_SCISSOR_TEST)

@@ -31,11 +31,17 @@ class NumpyBackend(Backend):
         return self.framebuffer
 
     def clear(self, color: Optional[tuple], depth: Optional[float],
-              rect: Optional[tuple] = None) -> None:
-        self._fb().clear(color=color, depth=depth, rect=rect)
+              rect: Optional[tuple] = None, stencil: Optional[int] = None,
+              stencil_mask: int = 0xFF) -> None:
+        self._fb().clear(color=color, depth=depth, rect=rect, stencil=stencil,
+                         stencil_mask=stencil_mask)
 
     def draw(self, call) -> None:
         _draw(self._fb(), call, precision=self.precision, probe=self.probe)
 
     def read(self) -> np.ndarray:
         return self._fb().to_rgba8()
+
+    def read_stencil(self) -> np.ndarray:
+        """The stencil buffer as (height, width) uint8, top row first."""
+        return self._fb().stencil.copy()

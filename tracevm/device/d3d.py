@@ -289,7 +289,10 @@ class D3DDevice(Device):
         flags = self.int_(flags, "flags")
         col = d3dcolor(self.int_(color, "color")) if flags & E("D3DCLEAR_TARGET") else None
         depth = self.num(z, "z") if flags & E("D3DCLEAR_ZBUFFER") else None
-        if col is None and depth is None:
+        # D3DCLEAR_STENCIL writes all 8 bits: Clear ignores STENCILWRITEMASK (Wine's
+        # device_clear sets the full stencil mask for it)
+        sten = (self.int_(stencil, "stencil") & 0xFF) if flags & E("D3DCLEAR_STENCIL") else None
+        if col is None and depth is None and sten is None:
             return self._ok()
         x, y, w, h = self.viewport[:4]
         # IDirect3DDevice7::Clear with no rectangles clears the viewport.
@@ -301,7 +304,10 @@ class D3DDevice(Device):
                 return self._invalid(f"Clear: {count} rectangle(s) need {4 * count} numbers")
             areas = [tuple(vals[4 * i:4 * i + 4]) for i in range(count)]
         for a in areas:
-            self.backend.clear(col, depth, a)
+            if sten is None:
+                self.backend.clear(col, depth, a)
+            else:
+                self.backend.clear(col, depth, a, stencil=sten, stencil_mask=0xFF)
         return self._ok()
 
     def Present(self):
@@ -630,7 +636,24 @@ class D3DDevice(Device):
             alpha_test=bool(rs("D3DRENDERSTATE_ALPHATESTENABLE")),
             alpha_func=_CMP.get(enums.name_of("D3DCMP", rs("D3DRENDERSTATE_ALPHAFUNC")), "always"),
             alpha_ref=(int(rs("D3DRENDERSTATE_ALPHAREF") or 0) & 0xFF) / 255.0,
-            blend=bool(rs("D3DRENDERSTATE_ALPHABLENDENABLE")), src_blend=sf, dst_blend=df)
+            blend=bool(rs("D3DRENDERSTATE_ALPHABLENDENABLE")), src_blend=sf, dst_blend=df,
+            stencil_test=bool(rs("D3DRENDERSTATE_STENCILENABLE")),
+            stencil_func=_CMP.get(enums.name_of("D3DCMP", rs("D3DRENDERSTATE_STENCILFUNC")), "always"),
+            stencil_ref=int(rs("D3DRENDERSTATE_STENCILREF")) & 0xFF,
+            stencil_mask=int(rs("D3DRENDERSTATE_STENCILMASK")) & 0xFF,
+            stencil_write_mask=int(rs("D3DRENDERSTATE_STENCILWRITEMASK")) & 0xFF,
+            stencil_fail=self._stencil_op("D3DRENDERSTATE_STENCILFAIL"),
+            stencil_zfail=self._stencil_op("D3DRENDERSTATE_STENCILZFAIL"),
+            stencil_zpass=self._stencil_op("D3DRENDERSTATE_STENCILPASS"))
+
+    def _stencil_op(self, state: str) -> str:
+        """D3DSTENCILOP_* as the pipeline names it: INCRSAT/DECRSAT clamp, INCR/DECR wrap
+        (DX7 docs; the D3D INCR is GL's INCR_WRAP)."""
+        return {"D3DSTENCILOP_KEEP": "keep", "D3DSTENCILOP_ZERO": "zero",
+                "D3DSTENCILOP_REPLACE": "replace", "D3DSTENCILOP_INCRSAT": "incr_sat",
+                "D3DSTENCILOP_DECRSAT": "decr_sat", "D3DSTENCILOP_INVERT": "invert",
+                "D3DSTENCILOP_INCR": "incr_wrap", "D3DSTENCILOP_DECR": "decr_wrap"}.get(
+            enums.name_of("D3DSTENCILOP", self._rs(state)), "keep")
 
     # ------------------------------------------------------------ dumps
 

@@ -221,6 +221,16 @@ class RasterState:
     color_mask: tuple = (True, True, True, True)
     line_width: float = 1.0
     point_size: float = 1.0
+    # The stencil test (pipeline/stencil.py): function as depth_func; ops "keep", "zero",
+    # "replace", "incr_sat", "decr_sat", "invert", "incr_wrap", "decr_wrap"; masks 8-bit.
+    stencil_test: bool = False
+    stencil_func: str = "always"
+    stencil_ref: int = 0
+    stencil_mask: int = 0xFF
+    stencil_write_mask: int = 0xFF
+    stencil_fail: str = "keep"
+    stencil_zfail: str = "keep"
+    stencil_zpass: str = "keep"
     # Winding of front faces as the picture shows it (the same sense as ``cull``), for GL
     # two-sided lighting: glFrontFace(GL_CCW), GL's default, is "ccw" -- counter-clockwise
     # in window coordinates is counter-clockwise on screen; glFrontFace(GL_CW) is "cw".

@@ -13,13 +13,15 @@ import numpy as np
 
 
 class Framebuffer:
-    """color: (4, H, W) float32 (k/255 values); depth: (H, W) float32."""
+    """color: (4, H, W) float32 (k/255 values); depth: (H, W) float32; stencil: (H, W)
+    uint8 (pipeline/stencil.py), 0 when cleared."""
 
     def __init__(self, width: int, height: int):
         self.width = int(width)
         self.height = int(height)
         self.color = np.zeros((4, self.height, self.width), np.float32)
         self.depth = np.ones((self.height, self.width), np.float32)
+        self.stencil = np.zeros((self.height, self.width), np.uint8)
 
     def _region(self, rect):
         if rect is None:
@@ -32,9 +34,12 @@ class Framebuffer:
         return slice(y0, y1), slice(x0, x1)
 
     def clear(self, color: Optional[tuple] = None, depth: Optional[float] = None,
-              rect: Optional[tuple] = None) -> None:
-        """Clear colour (RGBA floats, rounded to RGBA8) and/or depth (clamped to [0, 1]).
-        ``rect`` = (x0, y0, x1, y1) screen pixels, top-left origin, exclusive end."""
+              rect: Optional[tuple] = None, stencil: Optional[int] = None,
+              stencil_mask: int = 0xFF) -> None:
+        """Clear colour (RGBA floats, rounded to RGBA8), depth (clamped to [0, 1]) and/or
+        stencil (masked to 8 bits, written through ``stencil_mask``: GL's clear honours
+        glStencilMask, GL 1.5 §4.2.3). ``rect`` = (x0, y0, x1, y1) screen pixels, top-left
+        origin, exclusive end."""
         reg = self._region(rect)
         if reg is None:
             return
@@ -49,6 +54,10 @@ class Framebuffer:
                 self.color[ch, ys, xs] = q[ch]
         if depth is not None:
             self.depth[ys, xs] = np.float32(min(max(float(depth), 0.0), 1.0))
+        if stencil is not None:
+            wm = int(stencil_mask) & 0xFF
+            old = self.stencil[ys, xs]
+            self.stencil[ys, xs] = (old & (~wm & 0xFF)) | (int(stencil) & wm)
 
     def to_rgba8(self) -> np.ndarray:
         """(H, W, 4) uint8, top row first."""
@@ -61,4 +70,5 @@ class Framebuffer:
         fb.width, fb.height = self.width, self.height
         fb.color = self.color.copy()
         fb.depth = self.depth.copy()
+        fb.stencil = self.stencil.copy()
         return fb

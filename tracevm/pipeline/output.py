@@ -135,7 +135,7 @@ def blend(src: np.ndarray, dst: np.ndarray, rs, src_clamped: bool = False) -> np
 
 def merge_layer(color: np.ndarray, depth: np.ndarray, pix, rgba: np.ndarray,
                 z, rs, probe=None, probe_j=None, rgba_clamped: bool = False,
-                cover=None) -> None:
+                cover=None, stencil=None) -> None:
     """Output-merge one layer of fragments (distinct pixels) into a band.
 
     color: (4, m) float32 view, depth: (m,) float32 view, pix: (n,) int flat indices into
@@ -146,7 +146,9 @@ def merge_layer(color: np.ndarray, depth: np.ndarray, pix, rgba: np.ndarray,
     pixel's fragment in this layer (or None). ``rgba_clamped``: the caller guarantees
     ``rgba`` in [0, 1] (the combiner clamps every stage result), so without blending the
     clamp before the write is the identity and is skipped. ``cover``: with a slice, an (n,)
-    bool mask of the range slots that hold a fragment (None: all of them).
+    bool mask of the range slots that hold a fragment (None: all of them). ``stencil``: the
+    band's (m,) uint8 stencil view when the stencil test is on (pipeline/stencil.py; the
+    order is alpha test, stencil test, depth test, GL 1.5 chapter 4).
 
     A dense range whose fragments mostly survive the tests (at least 7/8, ``cover``
     included) stays a slice: every step runs on the whole range and the writes go through
@@ -160,7 +162,21 @@ def merge_layer(color: np.ndarray, depth: np.ndarray, pix, rgba: np.ndarray,
             probe.record("alpha_test", ref=rs.alpha_ref, func=rs.alpha_func,
                          value=rgba[3, pj], passed=bool(ok[pj]))
         keep = ok if keep is None else (keep & ok)
-    if rs.depth_test:
+    if stencil is not None and getattr(rs, "stencil_test", False):
+        from .stencil import test_and_update
+        sv = stencil[pix] if dense else np.take(stencil, pix, mode="wrap")
+        dok = None
+        if rs.depth_test:
+            stored = depth[pix] if dense else np.take(depth, pix, mode="wrap")
+            dok = np.broadcast_to(compare(rs.depth_func, z, stored), sv.shape)
+        new, ok = test_and_update(rs, sv, keep, dok)
+        if pj is not None and (keep is None or keep[pj]):
+            probe.record("stencil_test", ref=int(rs.stencil_ref), mask=int(rs.stencil_mask) & 255,
+                         func=rs.stencil_func, stored=int(sv[pj]), written=int(new[pj]),
+                         depth_passed=None if dok is None else bool(dok[pj]), passed=bool(ok[pj]))
+        stencil[pix] = new
+        keep = ok
+    elif rs.depth_test:
         stored = depth[pix] if dense else np.take(depth, pix, mode="wrap")
         ok = compare(rs.depth_func, z, stored)
         if pj is not None and (keep is None or keep[pj]):

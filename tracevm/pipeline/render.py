@@ -241,6 +241,7 @@ class _Draw:
         pix *= W
         pix += i
         rs = call.raster
+        sten = fb.stencil[y0:y1, :].reshape(-1) if getattr(rs, "stencil_test", False) else None
         # z: (n,) float32, a float32 scalar (the same at every fragment) or None (no depth
         # test: the merger never reads z, GL 1.5 §4.1.5)
         zvec = z is not None and np.ndim(z) > 0
@@ -277,7 +278,7 @@ class _Draw:
                     pj = (probe.y - y0) * W + probe.x - p0
                     probe.events.extend(stash.pop(pf[0], []))
                 merge_layer(color, depth, slice(p0, p0 + L), rgba, z, rs, probe, pj,
-                            rgba_clamped=True, cover=cover)
+                            rgba_clamped=True, cover=cover, stencil=sten)
                 return
         lay = raster.layers(pix, color.shape[1])
         for sel in lay:
@@ -295,10 +296,11 @@ class _Draw:
                 if pj is not None:
                     probe.events.extend(stash.pop(fidx, []))
             if sel is None:
-                merge_layer(color, depth, pix, rgba, z, rs, probe, pj, rgba_clamped=True)
+                merge_layer(color, depth, pix, rgba, z, rs, probe, pj, rgba_clamped=True,
+                            stencil=sten)
             else:
                 merge_layer(color, depth, pix[sel], rgba[:, sel], z[sel] if zvec else z, rs,
-                            probe, pj, rgba_clamped=True)
+                            probe, pj, rgba_clamped=True, stencil=sten)
 
     # -- triangles ----------------------------------------------------------------------
     def _to_screen(self, pos, tris_v, clipped):

@@ -210,7 +210,7 @@ _RS_ROWS = [
     _rs("ANISOTROPY", Int(unsigned=True), 1, since=_LEGACY, doc="1 = no anisotropy"),
     _rs("FLUSHBATCH", _BOOL, 0, since=_LEGACY),
     _rs("TRANSLUCENTSORTINDEPENDENT", _BOOL, 0),
-    _rs("STENCILENABLE", _BOOL, 0, unmodelled="the stencil buffer"),
+    _rs("STENCILENABLE", _BOOL, 0),
     _rs("STENCILFAIL", _e("D3DSTENCILOP"), 1),
     _rs("STENCILZFAIL", _e("D3DSTENCILOP"), 1),
     _rs("STENCILPASS", _e("D3DSTENCILOP"), 1),

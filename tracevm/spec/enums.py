@@ -480,6 +480,13 @@ _gls([("PERSPECTIVE_CORRECTION_HINT", 0x0C50), ("POINT_SMOOTH_HINT", 0x0C51),
 _gls([("FOG_INDEX", 0x0B61), ("FOG_DENSITY", 0x0B62), ("FOG_START", 0x0B63),
       ("FOG_END", 0x0B64), ("FOG_MODE", 0x0B65), ("FOG_COLOR", 0x0B66), ("EXP", 0x0800),
       ("EXP2", 0x0801)])
+# stencil operations (GL 1.5 table 4.x; INVERT is also a logic op); EXT_stencil_wrap
+_gls([("KEEP", 0x1E00), ("INCR", 0x1E02), ("DECR", 0x1E03), ("INVERT", 0x150A),
+      ("STENCIL_FUNC", 0x0B92), ("STENCIL_VALUE_MASK", 0x0B93), ("STENCIL_FAIL", 0x0B94),
+      ("STENCIL_PASS_DEPTH_FAIL", 0x0B95), ("STENCIL_PASS_DEPTH_PASS", 0x0B96),
+      ("STENCIL_REF", 0x0B97), ("STENCIL_WRITEMASK", 0x0B98), ("STENCIL_CLEAR_VALUE", 0x0B91)])
+_gl("INCR_WRAP", 0x8507, "EXT")
+_gl("DECR_WRAP", 0x8508, "EXT")
 # EXT_fog_coord (= GL 1.4 core as FOG_COORDINATE*; GL 1.5 renamed them FOG_COORD*, same
 # values): the GL 1.5 name is canonical, the 1.4 name and its _EXT spelling are aliases.
 for _n, _old, _v in [("FOG_COORD_SRC", "FOG_COORDINATE_SOURCE", 0x8450),

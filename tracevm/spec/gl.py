@@ -326,7 +326,6 @@ ENABLE_CAPS = _set(
 #: device warns once when a draw happens with one enabled (GL_DITHER is left out: it is on
 #: by default and dithering is implementation-dependent, GL 1.5 §4.1.9; tracevm rounds).
 UNMODELLED_CAPS = {
-    "GL_STENCIL_TEST": "the stencil buffer",
     "GL_POLYGON_OFFSET_FILL": "polygon offset", "GL_COLOR_LOGIC_OP": "logic ops",
     "GL_POINT_SMOOTH": "point antialiasing", "GL_LINE_SMOOTH": "line antialiasing",
     "GL_POLYGON_SMOOTH": "polygon antialiasing",
@@ -349,6 +348,11 @@ BLEND_FACTORS = _set(
 # SRC_ALPHA_SATURATE stays a source factor only (GL 1.5 table 4.1).
 BLEND_SRC_FACTORS = BLEND_FACTORS
 BLEND_DST_FACTORS = BLEND_FACTORS - _set("SRC_ALPHA_SATURATE")
+
+#: glStencilOp operations -> the pipeline's names (pipeline/stencil.py)
+STENCIL_OPS = {"GL_KEEP": "keep", "GL_ZERO": "zero", "GL_REPLACE": "replace",
+               "GL_INCR": "incr_sat", "GL_DECR": "decr_sat", "GL_INVERT": "invert",
+               "GL_INCR_WRAP": "incr_wrap", "GL_DECR_WRAP": "decr_wrap"}
 
 #: glDepthFunc / glAlphaFunc
 COMPARE_FUNCS = _set("NEVER", "LESS", "EQUAL", "LEQUAL", "GREATER", "NOTEQUAL", "GEQUAL",
@@ -650,6 +654,13 @@ _fn("glClearDepth", _p("depth", _F))
 _fn("glClear", _p("mask", _BF))
 _fn("glViewport", _p("x", _I), _p("y", _I), _p("width", _I), _p("height", _I))
 _fn("glScissor", _p("x", _I), _p("y", _I), _p("width", _I), _p("height", _I))
+# --- the stencil buffer (GL 1.5 §4.1.5, §4.2.2-3; EXT_stencil_wrap): 8 bits
+_fn("glStencilFunc", _p("func", _E), _p("ref", _I), _p("mask", _U),
+    doc="ref clamped to [0, 255]; (ref & mask) func (stencil & mask)")
+_fn("glStencilOp", _p("fail", _E), _p("zfail", _E), _p("zpass", _E),
+    doc="KEEP, ZERO, REPLACE, INCR, DECR (saturating), INVERT, INCR_WRAP, DECR_WRAP")
+_fn("glStencilMask", _p("mask", _U), doc="the write mask; glClear honours it")
+_fn("glClearStencil", _p("s", _I))
 
 # --- matrices (column-major arrays, GL 1.5 §2.11.2)
 _fn("glMatrixMode", _p("mode", _E))

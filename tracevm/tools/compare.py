@@ -194,8 +194,8 @@ class LineCoverageBackend(NumpyBackend):
         super().resize(width, height)
         self._cover.resize(width, height)
 
-    def clear(self, color, depth, rect=None) -> None:
-        super().clear(color, depth, rect)
+    def clear(self, color, depth, rect=None, stencil=None, stencil_mask=0xFF) -> None:
+        super().clear(color, depth, rect, stencil=stencil, stencil_mask=stencil_mask)
         if color is not None:
             self._cover.clear((0.0, 0.0, 0.0, 0.0), None, rect)
 

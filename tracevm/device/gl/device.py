@@ -89,6 +89,10 @@ class GLDevice(FragmentState, FogState, TransformState, ArrayState, TextureState
         self.tex_client_enabled: set = set()
         self.unpack_alignment = 4
         self.fog = fog_defaults()
+        self.stencil_func = ("GL_ALWAYS", 0, 0xFF)
+        self.stencil_ops = ("GL_KEEP", "GL_KEEP", "GL_KEEP")
+        self.stencil_writemask = 0xFF
+        self.clear_stencil = 0
         self.fog_coord = 0.0
         self.hints: dict = {}
         super().__init__(backend, **kw)
@@ -282,6 +286,12 @@ class GLDevice(FragmentState, FogState, TransformState, ArrayState, TextureState
             alpha_func=_FUNC[af], alpha_ref=aref, blend=bool(self.enables.get("GL_BLEND")),
             src_blend=_BLEND[src], dst_blend=_BLEND[dst], blend_color=self.blend_color,
             color_mask=self.color_mask, line_width=self.line_width, point_size=self.point_size,
+            stencil_test=bool(self.enables.get("GL_STENCIL_TEST")),
+            stencil_func=_FUNC[self.stencil_func[0]], stencil_ref=self.stencil_func[1],
+            stencil_mask=self.stencil_func[2], stencil_write_mask=self.stencil_writemask,
+            stencil_fail=spec.STENCIL_OPS[self.stencil_ops[0]],
+            stencil_zfail=spec.STENCIL_OPS[self.stencil_ops[1]],
+            stencil_zpass=spec.STENCIL_OPS[self.stencil_ops[2]],
             front_face="ccw" if self.front_face == "GL_CCW" else "cw")
         call = DrawCall(primitive=_PRIM[prim], vertices=verts, indices=indices, vertex_state=vs,
                         raster=raster, units=units, program=program, api="gl",
@@ -315,6 +325,9 @@ class GLDevice(FragmentState, FogState, TransformState, ArrayState, TextureState
             "alpha_test": {"func": self.alpha_func[0], "ref": self.alpha_func[1]},
             "depth": {"func": self.depth_func, "mask": self.depth_mask, "range": list(self.depth_range)},
             "cull": {"face": self.cull_face, "front": self.front_face},
+            "stencil": {"func": self.stencil_func[0], "ref": self.stencil_func[1],
+                        "mask": self.stencil_func[2], "ops": list(self.stencil_ops),
+                        "writemask": self.stencil_writemask, "clear": self.clear_stencil},
             "shade_model": self.shade_model,
             "viewport": list(self.viewport),
             "matrices": {"GL_MODELVIEW": [float(x) for x in self.stacks["GL_MODELVIEW"][-1].T.reshape(-1)],

@@ -85,6 +85,24 @@ class FragmentState:
             raise GLError("GL_INVALID_VALUE", "point size must be positive")
         self.point_size = s
 
+    # ------------------------------------------------------------ stencil (GL 1.5 §4.1.5)
+
+    def glStencilFunc(self, func, ref, mask):
+        f = self._enum(func, "stencil function", set(_FUNC))
+        # ref is clamped to [0, 2^s - 1] with s = 8 stencil bits; masks keep their low bits
+        self.stencil_func = (f, min(max(self.int_(ref, "ref"), 0), 255),
+                             self.int_(mask, "mask") & 0xFF)
+
+    def glStencilOp(self, fail, zfail, zpass):
+        ops = set(spec.STENCIL_OPS)
+        self.stencil_ops = tuple(self._enum(v, "stencil operation", ops) for v in (fail, zfail, zpass))
+
+    def glStencilMask(self, mask):
+        self.stencil_writemask = self.int_(mask, "mask") & 0xFF
+
+    def glClearStencil(self, s):
+        self.clear_stencil = self.int_(s, "s")
+
     def glClearColor(self, r, g, b, a):
         self.clear_color = tuple(min(max(self.num(x), 0.0), 1.0) for x in (r, g, b, a))
 
@@ -104,14 +122,18 @@ class FragmentState:
             raise GLError("GL_INVALID_VALUE", f"0x{mask:X} holds bits glClear does not know")
         col = self.clear_color if mask & E("GL_COLOR_BUFFER_BIT") else None
         dep = self.clear_depth if mask & E("GL_DEPTH_BUFFER_BIT") else None
-        if col is None and dep is None:
+        sten = (self.clear_stencil & 0xFF) if mask & E("GL_STENCIL_BUFFER_BIT") else None
+        if col is None and dep is None and sten is None:
             return
         rect = None
         if self.enables.get("GL_SCISSOR_TEST") and self.scissor is not None:
             x, y, w, h = self.scissor
             # window y (up) -> screen rows (down)
             rect = (x, self.height - (y + h), x + w, self.height - y)
-        self.backend.clear(col, dep, rect)
+        if sten is None:
+            self.backend.clear(col, dep, rect)
+        else:
+            self.backend.clear(col, dep, rect, stencil=sten, stencil_mask=self.stencil_writemask)
 
     def glViewport(self, x, y, w, h):
         w, h = self.int_(w), self.int_(h)
