@@ -311,15 +311,18 @@ class GLBackend(Backend):
         GL.glRenderbufferStorage(GL.GL_RENDERBUFFER, GL.GL_RGBA8, w, h)
         GL.glFramebufferRenderbuffer(GL.GL_FRAMEBUFFER, GL.GL_COLOR_ATTACHMENT0, GL.GL_RENDERBUFFER, crb)
         GL.glBindRenderbuffer(GL.GL_RENDERBUFFER, drb)
-        GL.glRenderbufferStorage(GL.GL_RENDERBUFFER, GL.GL_DEPTH_COMPONENT24, w, h)
-        GL.glFramebufferRenderbuffer(GL.GL_FRAMEBUFFER, GL.GL_DEPTH_ATTACHMENT, GL.GL_RENDERBUFFER, drb)
+        GL.glRenderbufferStorage(GL.GL_RENDERBUFFER, GL.GL_DEPTH24_STENCIL8, w, h)
+        GL.glFramebufferRenderbuffer(GL.GL_FRAMEBUFFER, GL.GL_DEPTH_STENCIL_ATTACHMENT,
+                                     GL.GL_RENDERBUFFER, drb)
         GL.glBindFramebuffer(GL.GL_READ_FRAMEBUFFER, self._fbo)
         GL.glBindFramebuffer(GL.GL_DRAW_FRAMEBUFFER, fbo)
         GL.glDisable(GL.GL_SCISSOR_TEST)
         GL.glColorMask(True, True, True, True)
         GL.glDepthMask(True)
+        GL.glStencilMask(0xFF)
         GL.glBlitFramebuffer(0, 0, w, h, 0, h, w, 0,
-                             GL.GL_COLOR_BUFFER_BIT | GL.GL_DEPTH_BUFFER_BIT, GL.GL_NEAREST)
+                             GL.GL_COLOR_BUFFER_BIT | GL.GL_DEPTH_BUFFER_BIT | GL.GL_STENCIL_BUFFER_BIT,
+                             GL.GL_NEAREST)
         GL.glBindFramebuffer(GL.GL_FRAMEBUFFER, fbo)
         GL.glDeleteFramebuffers(1, [self._fbo])
         GL.glDeleteRenderbuffers(2, [self._color_rb, self._depth_rb])

@@ -163,13 +163,13 @@ def merge_layer(color: np.ndarray, depth: np.ndarray, pix, rgba: np.ndarray,
                          value=rgba[3, pj], passed=bool(ok[pj]))
         keep = ok if keep is None else (keep & ok)
     if stencil is not None and getattr(rs, "stencil_test", False):
-        from .stencil import test_and_update
+        from .stencil import stencil_stage
         sv = stencil[pix] if dense else np.take(stencil, pix, mode="wrap")
         dok = None
         if rs.depth_test:
             stored = depth[pix] if dense else np.take(depth, pix, mode="wrap")
             dok = np.broadcast_to(compare(rs.depth_func, z, stored), sv.shape)
-        new, ok = test_and_update(rs, sv, keep, dok)
+        new, ok = stencil_stage(rs, sv, keep, dok)
         if pj is not None and (keep is None or keep[pj]):
             probe.record("stencil_test", ref=int(rs.stencil_ref), mask=int(rs.stencil_mask) & 255,
                          func=rs.stencil_func, stored=int(sv[pj]), written=int(new[pj]),

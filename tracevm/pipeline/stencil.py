@@ -45,7 +45,7 @@ def apply_op(op: str, stored: np.ndarray, ref: int) -> np.ndarray:
     raise ValueError(f"unknown stencil operation {op!r}")
 
 
-def test_and_update(rs, stored: np.ndarray, alive, depth_pass) -> tuple:
+def stencil_stage(rs, stored: np.ndarray, alive, depth_pass) -> tuple:
     """The stencil stage of one layer of distinct pixels.
 
     stored: (n,) uint8 stencil values of the fragments' pixels; alive: (n,) bool or None
