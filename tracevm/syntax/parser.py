@@ -26,7 +26,7 @@ from lark import Lark, Token, Tree
 from lark.exceptions import UnexpectedCharacters, UnexpectedInput, UnexpectedToken
 from lark.lark import PostLex
 
-from . import ast
+from . import ast, numlist
 from ..errors import Span, TraceError, error
 from .preprocess import (DEFINE_END, INCLUDE, IncludeContext, Source, directive_stage,
                          load_bytes, open_include, prepare_text)
@@ -80,12 +80,14 @@ _DECL_FOLLOW = frozenset({"EQUAL", "SEMICOLON", "COMMA", "LSQB"})
 
 
 class _ParseState:
-    """Per-parse data the token stages leave for error reporting."""
+    """Per-parse data the token stages leave for error reporting. ``line_offset``: lines
+    before the parsed text in its file (a chunk of the fast front end, fastparse.py)."""
 
-    __slots__ = ("name", "recent", "opens", "bad_closer")
+    __slots__ = ("name", "recent", "opens", "bad_closer", "line_offset")
 
-    def __init__(self, name: str):
+    def __init__(self, name: str, line_offset: int = 0):
         self.name = name
+        self.line_offset = line_offset
         self.bad_closer = None                 # (token, message) of an unmatched closer
         self.recent: deque = deque(maxlen=4)   # last tokens handed to the parser
         self.opens: list = []                  # unclosed bracket tokens
@@ -236,7 +238,18 @@ class _PostLex(PostLex):
 
     def process(self, stream):
         st = _tls.state
+        if st.line_offset:
+            stream = _shift_lines(stream, st.line_offset)
         return _type_stage(directive_stage(stream, st.name), st)
+
+
+def _shift_lines(stream, offset: int):
+    """Move every token down by ``offset`` lines: a chunk's tokens get the line numbers
+    they have in the whole file (columns are unchanged: chunks are whole lines)."""
+    for tok in stream:
+        tok.line += offset
+        tok.end_line += offset
+        yield tok
 
 
 _LARK: Optional[Lark] = None
@@ -253,15 +266,54 @@ def grammar_text() -> str:
             "utf-8")
 
 
+def _table_cache(grammar: str) -> Optional[Path]:
+    """Where the LALR tables of this grammar are kept between runs: the user's cache
+    directory (``$XDG_CACHE_HOME/tracevm``, else ``~/.cache/tracevm``), named by lark's
+    version and the grammar's hash; None when that directory cannot be written."""
+    import hashlib
+    import lark
+    import os
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    d = Path(base) / "tracevm"
+    try:
+        d.mkdir(parents=True, exist_ok=True)
+        if not os.access(d, os.W_OK):
+            return None
+    except OSError:
+        return None
+    digest = hashlib.sha256(grammar.encode("utf-8")).hexdigest()[:16]
+    return d / f"trace-grammar-{lark.__version__}-{digest}.lark"
+
+
 def get_lark() -> Lark:
-    """The module's cached LALR parser."""
+    """The module's LALR parser. Building its tables takes longer than everything else a
+    small trace needs, so they are built once and kept (:func:`_table_cache`; lark checks
+    the grammar and options it was made from when it reads the file back). A new file is
+    written under a temporary name and moved into place, so a process starting meanwhile
+    never reads half a file."""
     global _LARK
     if _LARK is None:
         with _LARK_LOCK:
             if _LARK is None:
-                _LARK = Lark(grammar_text(), parser="lalr", lexer="basic",
-                             propagate_positions=True, maybe_placeholders=False,
-                             postlex=_PostLex())
+                g = grammar_text()
+                opts = dict(parser="lalr", lexer="basic", propagate_positions=True,
+                            maybe_placeholders=False, postlex=_PostLex())
+                path = _table_cache(g)
+                if path is not None and path.is_file():
+                    _LARK = Lark(g, cache=str(path), **opts)
+                elif path is not None:
+                    import os
+                    tmp = path.with_name(f"{path.name}.{os.getpid()}.tmp")
+                    try:
+                        _LARK = Lark(g, cache=str(tmp), **opts)
+                        os.replace(tmp, path)
+                    except OSError:
+                        _LARK = _LARK or Lark(g, **opts)
+                    finally:
+                        if tmp.exists():
+                            tmp.unlink()
+                else:
+                    _LARK = Lark(g, **opts)
     return _LARK
 
 
@@ -419,13 +471,14 @@ def _char_error(exc: UnexpectedCharacters, text: str, name: str) -> TraceError:
     return error(f"invalid character {ch!r}", span)
 
 
-def _lark_parse(src: Source) -> Tree:
-    st = _ParseState(src.name)
+def _lark_parse(src: Source, line_offset: int = 0) -> Tree:
+    st = _ParseState(src.name, line_offset)
     old = getattr(_tls, "state", None)
     _tls.state = st
     try:
         return get_lark().parse(src.text)
     except UnexpectedCharacters as exc:
+        exc.line += line_offset
         raise _char_error(exc, src.text, src.name) from None
     except UnexpectedToken as exc:
         raise _token_error(exc, st) from None
@@ -582,10 +635,12 @@ def _type_string(words: list, stars: int, keep_const: bool) -> str:
 class _Builder:
     """Turns one file's lark tree into AST items; handles its ``#include`` lines."""
 
-    def __init__(self, src: Source, ctx: IncludeContext):
+    def __init__(self, src: Source, ctx: IncludeContext, full: bool = False):
         self.src = src
         self.name = src.name
         self.ctx = ctx
+        self.full = full        # include files through the reference parser too
+        self.big_lists: dict = {}   # (line, column) of a '{' -> its values (fastparse)
 
     # -------------------------------------------------------------- walk
     def build(self, root: Tree) -> list:
@@ -652,7 +707,8 @@ class _Builder:
         span = self._tspan(tok)
         src = open_include(self.ctx, self.src, tok.value, span)
         self.ctx.note_file(src.name)
-        return _Included(_parse_source(src, self.ctx))
+        parse = _parse_source_full if self.full else _parse_source
+        return _Included(parse(src, self.ctx))
 
     # -------------------------------------------------------------- declarations
     def _decl_head(self, meta, values):
@@ -721,6 +777,18 @@ class _Builder:
         return _Dim(values[0] if values else None)
 
     def _init_list(self, meta, values):
+        big = self.big_lists.get((meta.line, meta.column)) if self.big_lists else None
+        if big is not None:
+            # the fast front end read this list's text itself (numlist.parse_body) and
+            # handed the parser a placeholder of the same length
+            return ast.NumberList(self._span(meta), big)
+        if len(values) == 1 and isinstance(values[0], Token) and values[0].type == "NUMBER_RUN":
+            arr = numlist.values_of_run(
+                [(-v if sign is not None and sign.value == "-" else v)
+                 for sign, v in ((sg, parse_number(num.value, self._tspan(num)))
+                                 for sg, num in values[0].value)])
+            if arr is not None:
+                return ast.NumberList(self._span(meta), arr)
         out = []
         for v in values:
             if isinstance(v, Token) and v.type == "NUMBER_RUN":
@@ -871,15 +939,55 @@ class _Builder:
 
 
 def _parse_source(src: Source, ctx: IncludeContext) -> list:
-    """Parse one source (and, through the builder, what it includes) into items."""
+    """Parse one source (and, through the builder, what it includes) into items, with the
+    fast front end (:mod:`tracevm.syntax.fastparse`)."""
+    from .fastparse import iter_items
+    return list(iter_items(src, ctx))
+
+
+def _parse_source_full(src: Source, ctx: IncludeContext) -> list:
+    """The reference: the whole source through the LALR parser, then the builder (what
+    :mod:`fastparse` must agree with; tests/test_fastparse.py)."""
     ctx.chain.append(src.path)
     ctx.chain_names.append(src.name)
     try:
         tree = _lark_parse(src)
-        return _Builder(src, ctx).build(tree)
+        return _Builder(src, ctx, full=True).build(tree)
     finally:
         ctx.chain.pop()
         ctx.chain_names.pop()
+
+
+class BuildError(Exception):
+    """A :class:`TraceError` raised while building a chunk's nodes (after its syntax was
+    accepted): the fast front end reports it only if the rest of the file has no syntax
+    error, as the whole-file parser would."""
+
+    def __init__(self, error: TraceError):
+        super().__init__(str(error))
+        self.error = error
+
+
+def parse_chunk(src: Source, ctx: IncludeContext, line_offset: int,
+                big_lists: Optional[dict] = None) -> list:
+    """The items of ``src.text``, a run of whole items whose first line is line
+    ``line_offset + 1`` of the file ``src.name``. Syntax errors raise
+    :class:`TraceError`; errors of the build (literals, includes) :class:`BuildError`.
+    ``big_lists``: (line, column) of a ``{`` whose number list the caller replaced by a
+    placeholder of the same length -> the list's values."""
+    tree = _lark_parse(src, line_offset)
+    try:
+        b = _Builder(src, ctx)
+        if big_lists:
+            b.big_lists = big_lists
+        return b.build(tree)
+    except TraceError as exc:
+        raise BuildError(exc) from None
+
+
+def syntax_only(src: Source, line_offset: int) -> None:
+    """Parse ``src`` (a chunk, as :func:`parse_chunk`) for its syntax errors only."""
+    _lark_parse(src, line_offset)
 
 
 def _program(src: Source, ctx: IncludeContext) -> ast.Program:
@@ -905,10 +1013,47 @@ def parse_text(text: str, filename: str = "<string>", *, base_dir: Path | None =
     return _program(src, IncludeContext(max_depth=max_include_depth))
 
 
+def parse_text_full(text: str, filename: str = "<string>", *, base_dir: Path | None = None,
+                    max_include_depth: int = 32) -> ast.Program:
+    """:func:`parse_text` through the whole-file LALR parser only (the reference the fast
+    front end is tested against)."""
+    filename = str(filename)
+    if base_dir is None:
+        base_dir = Path.cwd() if filename.startswith("<") else Path(filename).parent
+    if isinstance(text, (bytes, bytearray)):
+        text = load_bytes(bytes(text), filename)
+    else:
+        text = prepare_text(str(text), filename)
+    src = Source(filename, text, Path(base_dir), None)
+    ctx = IncludeContext(max_depth=max_include_depth)
+    ctx.note_file(src.name)
+    items = _parse_source_full(src, ctx)
+    lines = src.text.split("\n")
+    span = Span(src.name, 1, 1, len(lines), len(lines[-1]) + 1)
+    return ast.Program(span, tuple(items), tuple(ctx.files))
+
+
 def parse_file(path: str | Path) -> ast.Program:
     """Read and parse the trace file ``path``."""
+    src = read_source(path)
+    return _program(src, IncludeContext())
+
+
+def read_source(path: str | Path, max_size: Optional[int] = None) -> Source:
+    """The trace file ``path`` as a :class:`Source` (decoded and registered for carets);
+    a file that cannot be read, or is larger than ``max_size`` bytes, is a
+    :class:`TraceError`."""
     name = str(path)
     p = Path(path)
+    if max_size is not None:
+        try:
+            size = p.stat().st_size
+        except OSError:
+            size = 0
+        if size > max_size:
+            raise error(f"{name}: the trace is {size / 2**20:,.0f} MiB, more than the "
+                        f"{max_size / 2**20:,.0f} MiB a run reads (its text is held while it "
+                        f"runs); raise the limit with --max-trace-size")
     try:
         data = p.read_bytes()
         resolved = p.resolve()
@@ -920,5 +1065,4 @@ def parse_file(path: str | Path) -> ast.Program:
         reason = getattr(exc, "strerror", None) or str(exc)
         raise error(f"cannot open trace file '{name}': {reason}") from None
     text = load_bytes(data, name)
-    src = Source(name, text, resolved.parent, resolved)
-    return _program(src, IncludeContext())
+    return Source(name, text, resolved.parent, resolved)
