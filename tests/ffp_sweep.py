@@ -278,3 +278,38 @@ def stencil_trace(cells) -> str:
         out.append(quad(x, y, 0.25 if dp else 0.75))
     out.append("SwapBuffers();")
     return "\n".join(out) + "\n"
+
+
+# ---------------------------------------------------------------- polygon offset
+
+def offset_cells() -> list:
+    """(factor, units, tilt, mode) per cell: coplanar quads, the second offset."""
+    return [(f, u, tilt, mode) for mode in ("FILL", "LINE")
+            for tilt in (0.0, 0.3, 1.0) for f in (-1.0, 0.0, 1.0) for u in (-3.0, -1.0, 0.0, 1.0, 3.0)]
+
+
+def offset_trace(cells) -> str:
+    """Per cell (an 8x8 viewport): a red quad tilted by ``tilt`` in depth, then the same
+    quad in green with glPolygonOffset(factor, units) in the cell's polygon mode, depth
+    test GL_LESS: green shows exactly where the offset pulled it in front (o < 0)."""
+    size = 8
+    cols = 12
+    rows = (len(cells) + cols - 1) // cols
+    w, h = cols * size, rows * size
+    out = [f"tvRenderTarget({w}, {h});", "glClearColor(0, 0, 0, 0);",
+           "glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);",
+           "glMatrixMode(GL_PROJECTION); glLoadIdentity(); glOrtho(-1, 1, -1, 1, 1, 5);",
+           "glMatrixMode(GL_MODELVIEW); glLoadIdentity();",
+           "glEnable(GL_DEPTH_TEST); glDepthFunc(GL_LESS);"]
+    for i, (f, u, tilt, mode) in enumerate(cells):
+        x, y = (i % cols) * size, h - (i // cols + 1) * size
+        out.append(f"glViewport({x}, {y}, {size}, {size});")
+        quad = ("glBegin(GL_QUADS); " + " ".join(
+            f"glVertex3f({vx}, {vy}, {-3.0 + tilt * vx * 0.5 + tilt * vy * 0.25});"
+            for vx, vy in ((-0.9, -0.9), (0.9, -0.9), (0.9, 0.9), (-0.9, 0.9))) + " glEnd();")
+        out += ["glPolygonMode(GL_FRONT_AND_BACK, GL_FILL); glColor3f(1, 0, 0);", quad,
+                f"glPolygonMode(GL_FRONT_AND_BACK, GL_{mode}); glEnable(GL_POLYGON_OFFSET_{mode});",
+                f"glPolygonOffset({f}, {u}); glColor3f(0, 1, 0);", quad,
+                f"glDisable(GL_POLYGON_OFFSET_{mode});"]
+    out.append("SwapBuffers();")
+    return "\n".join(out) + "\n"

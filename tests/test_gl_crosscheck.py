@@ -411,3 +411,36 @@ def test_stencil_sweep_numpy_vs_mesa_and_the_model(gl):
             bad.append((cells[i], got, (want, ok)))
     assert not bad, f"{len(bad)} of {len(cells)} stencil setups differ: {bad[:6]}"
     assert len(cells) == 128
+
+
+def test_polygon_offset_sweep_numpy_vs_mesa(gl):
+    # factor x units x slope, FILL and LINE: green (offset) wins the depth test exactly
+    # where o = m factor + r units < 0, on both renderers (r = 1 / (2^24 - 1))
+    import tracevm.api as tv
+    cells = ffp.offset_cells()
+    trace = tv.loads(ffp.offset_trace(cells), "offset_sweep.trace")
+    a = tv.run(trace).image
+    b = tv.run(trace, backend=gl).image
+    for i, (f, u, tilt, mode) in enumerate(cells):
+        y, x = (i // 12) * 8, (i % 12) * 8
+        ca, cb = a[y:y + 8, x:x + 8], b[y:y + 8, x:x + 8]
+        # a tilted cell's slope m (~1e-2 per pixel) dwarfs r (6e-8): the factor's sign
+        # decides; with no factor or no tilt, units alone
+        front = f < 0 if f != 0.0 and tilt != 0.0 else u < 0
+        # Units alone on a tilted plane (a few r, ~2e-7) are below softpipe's float32
+        # interpolation error of z across the polygon, so Mesa's result there is noise --
+        # the reason the slope term exists; only the numpy side is checked for those cells
+        mesa = not (f == 0.0 and tilt != 0.0)
+        if mode == "FILL":
+            ga, gb = ca[1:7, 1:7, 1], cb[1:7, 1:7, 1]
+            assert (ga == 255 * front).all(), (cells[i], ga)
+            assert not mesa or (gb == 255 * front).all(), (cells[i], gb)
+        else:
+            # line pixels: green where the offset wins, else the red fill; the two line
+            # rasterizers may differ by a pixel (GL 1.5 §3.4.1), the depth result may not
+            green_a = int((ca[..., 1] == 255).sum())
+            green_b = int((cb[..., 1] == 255).sum())
+            if not mesa:
+                continue    # a line's z and the fill's z at a pixel differ by rounding too
+            assert (green_a > 0) == front, (cells[i], green_a)
+            assert (green_b > 0) == front, (cells[i], green_b)

@@ -490,6 +490,13 @@ class GLBackend(Backend):
         else:
             GL.glDisable(GL.GL_BLEND)
         GL.glColorMask(*[bool(m) for m in r.color_mask])
+        # depth offset: the same o = m factor + r units; Mesa's r for a 24-bit depth buffer
+        # is tracevm's (pipeline/offset.py)
+        for cap, on in ((GL.GL_POLYGON_OFFSET_FILL, getattr(r, "offset_fill", False)),
+                        (GL.GL_POLYGON_OFFSET_LINE, getattr(r, "offset_line", False)),
+                        (GL.GL_POLYGON_OFFSET_POINT, getattr(r, "offset_point", False))):
+            (GL.glEnable if on else GL.glDisable)(cap)
+        GL.glPolygonOffset(float(getattr(r, "offset_factor", 0.0)), float(getattr(r, "offset_units", 0.0)))
         if getattr(r, "stencil_test", False):
             ops = {"keep": GL.GL_KEEP, "zero": GL.GL_ZERO, "replace": GL.GL_REPLACE,
                    "incr_sat": GL.GL_INCR, "decr_sat": GL.GL_DECR, "invert": GL.GL_INVERT,

@@ -637,6 +637,11 @@ class D3DDevice(Device):
             alpha_func=_CMP.get(enums.name_of("D3DCMP", rs("D3DRENDERSTATE_ALPHAFUNC")), "always"),
             alpha_ref=(int(rs("D3DRENDERSTATE_ALPHAREF") or 0) & 0xFF) / 255.0,
             blend=bool(rs("D3DRENDERSTATE_ALPHABLENDENABLE")), src_blend=sf, dst_blend=df,
+            # ZBIAS: one minimum resolvable depth difference per step toward the viewer
+            # (pipeline/offset.py says why)
+            offset_fill=bool(rs("D3DRENDERSTATE_ZBIAS")), offset_line=bool(rs("D3DRENDERSTATE_ZBIAS")),
+            offset_point=bool(rs("D3DRENDERSTATE_ZBIAS")),
+            offset_units=-float(min(int(rs("D3DRENDERSTATE_ZBIAS") or 0), 16)),
             stencil_test=bool(rs("D3DRENDERSTATE_STENCILENABLE")),
             stencil_func=_CMP.get(enums.name_of("D3DCMP", rs("D3DRENDERSTATE_STENCILFUNC")), "always"),
             stencil_ref=int(rs("D3DRENDERSTATE_STENCILREF")) & 0xFF,

@@ -221,6 +221,13 @@ class RasterState:
     color_mask: tuple = (True, True, True, True)
     line_width: float = 1.0
     point_size: float = 1.0
+    # Depth offset (pipeline/offset.py): enabled per polygon rasterization mode (GL's
+    # POLYGON_OFFSET_FILL / LINE / POINT; D3D ZBIAS sets fill, wireframe and point alike)
+    offset_fill: bool = False
+    offset_line: bool = False
+    offset_point: bool = False
+    offset_factor: float = 0.0
+    offset_units: float = 0.0
     # The stencil test (pipeline/stencil.py): function as depth_func; ops "keep", "zero",
     # "replace", "incr_sat", "decr_sat", "invert", "incr_wrap", "decr_wrap"; masks 8-bit.
     stencil_test: bool = False

@@ -15,7 +15,7 @@ from typing import Optional
 import numpy as np
 
 from ..combiner.program import Source
-from . import assemble, clip as clipmod, fog as fogmod, raster
+from . import assemble, clip as clipmod, fog as fogmod, offset as offsetmod, raster
 from .fragments import FragmentInputs
 from .output import merge_layer, quantize8
 from .vertex import clip_positions, screen_map, texcoords, vertex_colors
@@ -373,6 +373,8 @@ class _Draw:
             if flat:
                 attrT[fc] = subT[fc][:, prov_v][:, None, :]
         xs, ys, zs, invw = self._to_screen(pos, tris_v, clipped)
+        if offsetmod.enabled_for(rs):
+            zs = offsetmod.apply(xs, ys, zs, rs)       # per polygon (GL 1.5 §3.5.5)
         area = raster.signed_area(xs, ys)
         if lay.back:
             # GL two-sided lighting: back faces take the back colours (GL 1.5 §2.14.1)

@@ -205,7 +205,8 @@ _RS_ROWS = [
     _rs("TEXTUREADDRESSU", _e("D3DTADDRESS"), 1, since=_LEGACY),
     _rs("TEXTUREADDRESSV", _e("D3DTADDRESS"), 1, since=_LEGACY),
     _rs("MIPMAPLODBIAS", FloatBits(), 0.0, since=_LEGACY),
-    _rs("ZBIAS", Int(unsigned=True), 0, doc="0..16", unmodelled="z bias"),
+    _rs("ZBIAS", Int(unsigned=True), 0, doc="0..16; each step is -1 minimum resolvable depth "
+        "difference (pipeline/offset.py)"),
     _rs("RANGEFOGENABLE", _BOOL, 0),
     _rs("ANISOTROPY", Int(unsigned=True), 1, since=_LEGACY, doc="1 = no anisotropy"),
     _rs("FLUSHBATCH", _BOOL, 0, since=_LEGACY),

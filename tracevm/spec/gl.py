@@ -319,14 +319,15 @@ ENABLE_CAPS = _set(
     "ALPHA_TEST", "CULL_FACE", "LIGHTING", "COLOR_MATERIAL", "NORMALIZE", "RESCALE_NORMAL",
     "FOG", "DITHER", "SCISSOR_TEST", "STENCIL_TEST", "COLOR_SUM", "TEXTURE_GEN_S",
     "TEXTURE_GEN_T", "TEXTURE_GEN_R", "TEXTURE_GEN_Q", "POINT_SMOOTH", "LINE_SMOOTH",
-    "POLYGON_SMOOTH", "POLYGON_OFFSET_FILL", "COLOR_LOGIC_OP",
+    "POLYGON_SMOOTH", "POLYGON_OFFSET_FILL", "POLYGON_OFFSET_LINE", "POLYGON_OFFSET_POINT",
+    "COLOR_LOGIC_OP",
     *(f"LIGHT{i}" for i in range(8)), *(f"CLIP_PLANE{i}" for i in range(6)),
 )
 #: capabilities tracevm accepts but does not model: cap -> what it would change. The GL
 #: device warns once when a draw happens with one enabled (GL_DITHER is left out: it is on
 #: by default and dithering is implementation-dependent, GL 1.5 §4.1.9; tracevm rounds).
 UNMODELLED_CAPS = {
-    "GL_POLYGON_OFFSET_FILL": "polygon offset", "GL_COLOR_LOGIC_OP": "logic ops",
+    "GL_COLOR_LOGIC_OP": "logic ops",
     "GL_POINT_SMOOTH": "point antialiasing", "GL_LINE_SMOOTH": "line antialiasing",
     "GL_POLYGON_SMOOTH": "polygon antialiasing",
     **{f"GL_CLIP_PLANE{i}": "user clip planes" for i in range(6)},
@@ -647,6 +648,8 @@ _fn("glCullFace", _p("mode", _E))
 _fn("glFrontFace", _p("mode", _E))
 _fn("glShadeModel", _p("mode", _E))
 _fn("glPolygonMode", _p("face", _E), _p("mode", _E))
+_fn("glPolygonOffset", *_floats("factor", "units"),
+    doc="o = m factor + r units (GL 1.5 §3.5.5), r = 1/(2^24 - 1)"),
 _fn("glLineWidth", _p("width", _F))
 _fn("glPointSize", _p("size", _F))
 _fn("glClearColor", *_floats("red", "green", "blue", "alpha"))

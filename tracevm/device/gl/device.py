@@ -89,6 +89,7 @@ class GLDevice(FragmentState, FogState, TransformState, ArrayState, TextureState
         self.tex_client_enabled: set = set()
         self.unpack_alignment = 4
         self.fog = fog_defaults()
+        self.polygon_offset = (0.0, 0.0)
         self.stencil_func = ("GL_ALWAYS", 0, 0xFF)
         self.stencil_ops = ("GL_KEEP", "GL_KEEP", "GL_KEEP")
         self.stencil_writemask = 0xFF
@@ -286,6 +287,10 @@ class GLDevice(FragmentState, FogState, TransformState, ArrayState, TextureState
             alpha_func=_FUNC[af], alpha_ref=aref, blend=bool(self.enables.get("GL_BLEND")),
             src_blend=_BLEND[src], dst_blend=_BLEND[dst], blend_color=self.blend_color,
             color_mask=self.color_mask, line_width=self.line_width, point_size=self.point_size,
+            offset_fill=bool(self.enables.get("GL_POLYGON_OFFSET_FILL")),
+            offset_line=bool(self.enables.get("GL_POLYGON_OFFSET_LINE")),
+            offset_point=bool(self.enables.get("GL_POLYGON_OFFSET_POINT")),
+            offset_factor=self.polygon_offset[0], offset_units=self.polygon_offset[1],
             stencil_test=bool(self.enables.get("GL_STENCIL_TEST")),
             stencil_func=_FUNC[self.stencil_func[0]], stencil_ref=self.stencil_func[1],
             stencil_mask=self.stencil_func[2], stencil_write_mask=self.stencil_writemask,

@@ -73,6 +73,9 @@ class FragmentState:
         self._enum(face, "face", {"GL_FRONT", "GL_BACK", "GL_FRONT_AND_BACK"})
         self.polygon_mode = self._enum(mode, "polygon mode", {"GL_POINT", "GL_LINE", "GL_FILL"})
 
+    def glPolygonOffset(self, factor, units):
+        self.polygon_offset = (self.num(factor, "factor"), self.num(units, "units"))
+
     def glLineWidth(self, w):
         w = self.num(w)
         if w <= 0:
