@@ -510,7 +510,14 @@ class GLBackend(Backend):
             GL.glDisable(GL.GL_STENCIL_TEST)
         GL.glLineWidth(float(r.line_width))
         GL.glPointSize(float(r.point_size))
-        GL.glDisable(GL.GL_SCISSOR_TEST)
+        sc = getattr(r, "scissor", None)
+        if sc is None:
+            GL.glDisable(GL.GL_SCISSOR_TEST)
+        else:
+            i0, j0, i1, j1 = (int(v) for v in sc)
+            w, h = max(i1 - i0 + 1, 0), max(j1 - j0 + 1, 0)
+            GL.glEnable(GL.GL_SCISSOR_TEST)
+            GL.glScissor(i0, j0 if self._flipped else self.height - j1 - 1, w, h)
         color_sum = call.program.specular_add if call.api == "d3d" else bool(
             call.raw_state.get("color_sum", call.program.specular_add))
         if color_sum:

@@ -221,6 +221,9 @@ class RasterState:
     color_mask: tuple = (True, True, True, True)
     line_width: float = 1.0
     point_size: float = 1.0
+    # GL's scissor test for the draw: None, or the (i0, j0, i1, j1) inclusive screen pixel
+    # rectangle (top-left origin) fragments must lie in (GL 1.5 §4.1.2)
+    scissor: Optional[tuple] = None
     # Depth offset (pipeline/offset.py): enabled per polygon rasterization mode (GL's
     # POLYGON_OFFSET_FILL / LINE / POINT; D3D ZBIAS sets fill, wireframe and point alike)
     offset_fill: bool = False

@@ -83,6 +83,12 @@ class _Draw:
         V = call.vertices
         self.api = vs.api
         self.smap = screen_map(vs, fb.width, fb.height, V.pretransformed)
+        sc = getattr(call.raster, "scissor", None)
+        if sc is not None:
+            # the scissor test (GL 1.5 §4.1.2) narrows the pixel range the rasterizer emits
+            a = self.smap.scissor
+            self.smap = dataclasses.replace(self.smap, scissor=(
+                max(a[0], sc[0]), max(a[1], sc[1]), min(a[2], sc[2]), min(a[3], sc[3])))
         self.clip = clip_positions(V, vs)
         prim, sec, bprim, bsec = vertex_colors(V, vs)
         self.fog = fog = getattr(call, "fog", None)

@@ -218,6 +218,15 @@ class GLDevice(FragmentState, FogState, TransformState, ArrayState, TextureState
 
     # ------------------------------------------------------------ drawing
 
+    def _scissor_rect(self):
+        """GL_SCISSOR_TEST's box in screen pixels (i0, j0, i1, j1) inclusive, or None. The
+        initial box is the whole window (GL 1.5 table 6.17)."""
+        if not self.enables.get("GL_SCISSOR_TEST"):
+            return None
+        x, y, w, h = self.scissor if self.scissor is not None else (0, 0, self.width, self.height)
+        # window rows y .. y + h - 1 (up) are screen rows H - y - h .. H - y - 1 (down)
+        return (x, self.height - y - h, x + w - 1, self.height - y - 1)
+
     def _draw(self, prim: str, verts: Vertices, indices):
         for cap, what in spec.UNMODELLED_CAPS.items():
             if self.enables.get(cap):
@@ -287,6 +296,7 @@ class GLDevice(FragmentState, FogState, TransformState, ArrayState, TextureState
             alpha_func=_FUNC[af], alpha_ref=aref, blend=bool(self.enables.get("GL_BLEND")),
             src_blend=_BLEND[src], dst_blend=_BLEND[dst], blend_color=self.blend_color,
             color_mask=self.color_mask, line_width=self.line_width, point_size=self.point_size,
+            scissor=self._scissor_rect(),
             offset_fill=bool(self.enables.get("GL_POLYGON_OFFSET_FILL")),
             offset_line=bool(self.enables.get("GL_POLYGON_OFFSET_LINE")),
             offset_point=bool(self.enables.get("GL_POLYGON_OFFSET_POINT")),
