@@ -313,3 +313,35 @@ def offset_trace(cells) -> str:
                 f"glDisable(GL_POLYGON_OFFSET_{mode});"]
     out.append("SwapBuffers();")
     return "\n".join(out) + "\n"
+
+
+# ---------------------------------------------------------------- logic ops
+
+LOGIC_OPS = ("CLEAR", "AND", "AND_REVERSE", "COPY", "AND_INVERTED", "NOOP", "XOR", "OR", "NOR",
+             "EQUIV", "INVERT", "OR_REVERSE", "COPY_INVERTED", "OR_INVERTED", "NAND", "SET")
+LOGIC_PAIRS = (((0x5A, 0x0F, 0xF0, 0xFF), (0xA5, 0x33, 0x0F, 0x80)),
+               ((0x00, 0xFF, 0x81, 0x7E), (0xFF, 0x00, 0x18, 0xC3)),
+               ((0x12, 0x34, 0x56, 0x78), (0x9A, 0xBC, 0xDE, 0xF0)))
+
+
+def logic_cells() -> list:
+    return [(op, src, dst) for op in LOGIC_OPS for src, dst in LOGIC_PAIRS]
+
+
+def logic_trace(cells) -> str:
+    """Per cell: the destination colour drawn plainly, then the source colour with the
+    cell's glLogicOp (colours as bytes, exact in the RGBA8 target)."""
+    w, h = grid(len(cells))
+    out = [f"tvRenderTarget({w}, {h});", "glClearColor(0, 0, 0, 0); glClear(GL_COLOR_BUFFER_BIT);",
+           f"glMatrixMode(GL_PROJECTION); glLoadIdentity(); glOrtho(0, {w}, 0, {h}, -1, 1);",
+           "glMatrixMode(GL_MODELVIEW); glLoadIdentity();"]
+    for i, (op, src, dst) in enumerate(cells):
+        x, y = (i % COLS) * CELL, (i // COLS) * CELL
+        quad = ("glBegin(GL_QUADS); " + " ".join(
+            f"glVertex2f({x + qx}, {y + qy});" for qx, qy in ((0, 0), (CELL, 0), (CELL, CELL), (0, CELL)))
+            + " glEnd();")
+        out += ["glDisable(GL_COLOR_LOGIC_OP);", f"glColor4ub({', '.join(map(str, dst))});", quad,
+                f"glEnable(GL_COLOR_LOGIC_OP); glLogicOp(GL_{op});",
+                f"glColor4ub({', '.join(map(str, src))});", quad]
+    out += ["glDisable(GL_COLOR_LOGIC_OP);", "SwapBuffers();"]
+    return "\n".join(out) + "\n"

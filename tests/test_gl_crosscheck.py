@@ -444,3 +444,24 @@ def test_polygon_offset_sweep_numpy_vs_mesa(gl):
                 continue    # a line's z and the fill's z at a pixel differ by rounding too
             assert (green_a > 0) == front, (cells[i], green_a)
             assert (green_b > 0) == front, (cells[i], green_b)
+
+
+def test_logic_op_sweep_numpy_vs_mesa_and_table_4_5(gl):
+    import tracevm.api as tv
+    table = {"CLEAR": lambda s, d: 0, "AND": lambda s, d: s & d, "AND_REVERSE": lambda s, d: s & ~d,
+             "COPY": lambda s, d: s, "AND_INVERTED": lambda s, d: ~s & d, "NOOP": lambda s, d: d,
+             "XOR": lambda s, d: s ^ d, "OR": lambda s, d: s | d, "NOR": lambda s, d: ~(s | d),
+             "EQUIV": lambda s, d: ~(s ^ d), "INVERT": lambda s, d: ~d,
+             "OR_REVERSE": lambda s, d: s | ~d, "COPY_INVERTED": lambda s, d: ~s,
+             "OR_INVERTED": lambda s, d: ~s | d, "NAND": lambda s, d: ~(s & d),
+             "SET": lambda s, d: 255}
+    cells = ffp.logic_cells()
+    trace = tv.loads(ffp.logic_trace(cells), "logic_sweep.trace")
+    a = tv.run(trace).image
+    b = tv.run(trace, backend=gl).image
+    h = a.shape[0]
+    for i, (op, src, dst) in enumerate(cells):
+        y, x = h - (i // ffp.COLS) * ffp.CELL - 2, (i % ffp.COLS) * ffp.CELL + 1
+        want = tuple(table[op](s, d) & 255 for s, d in zip(src, dst))
+        assert tuple(int(v) for v in a[y, x]) == want, (op, src, dst, tuple(a[y, x]))
+        assert tuple(int(v) for v in b[y, x]) == want, (op, src, dst, tuple(b[y, x]))

@@ -510,6 +510,12 @@ class GLBackend(Backend):
             GL.glDisable(GL.GL_STENCIL_TEST)
         GL.glLineWidth(float(r.line_width))
         GL.glPointSize(float(r.point_size))
+        lop = getattr(r, "logic_op", None)
+        if lop is None:
+            GL.glDisable(GL.GL_COLOR_LOGIC_OP)
+        else:
+            GL.glEnable(GL.GL_COLOR_LOGIC_OP)
+            GL.glLogicOp(getattr(GL, "GL_" + lop.upper()))
         sc = getattr(r, "scissor", None)
         if sc is None:
             GL.glDisable(GL.GL_SCISSOR_TEST)

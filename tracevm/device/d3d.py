@@ -160,6 +160,9 @@ class D3DDevice(Device):
         self.render_states[state] = v
         if sd.name == "D3DRENDERSTATE_TEXTUREMAPBLEND":
             self._apply_texturemapblend(v)
+        elif sd.name == "D3DRENDERSTATE_ZENABLE" and v == E("D3DZB_USEW"):
+            self._warn_once("D3DZB_USEW", "tracevm does not model W-buffering (D3DZB_USEW); "
+                                          "the draw uses the z-buffer")
         elif sd.unmodelled and v != sd.default:
             # the spec names the states whose effect tracevm does not model
             self._warn_once(sd.name, f"tracevm does not model {sd.unmodelled}; "

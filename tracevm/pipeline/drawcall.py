@@ -221,6 +221,8 @@ class RasterState:
     color_mask: tuple = (True, True, True, True)
     line_width: float = 1.0
     point_size: float = 1.0
+    # GL_COLOR_LOGIC_OP (pipeline/logicop.py): None, or the op name ("xor", "and", ...)
+    logic_op: Optional[str] = None
     # GL's scissor test for the draw: None, or the (i0, j0, i1, j1) inclusive screen pixel
     # rectangle (top-left origin) fragments must lie in (GL 1.5 §4.1.2)
     scissor: Optional[tuple] = None

@@ -218,7 +218,15 @@ def merge_layer(color: np.ndarray, depth: np.ndarray, pix, rgba: np.ndarray,
     mask = tuple(bool(m) for m in rs.color_mask)
     if not any(mask):
         return
-    if rs.blend:
+    lop = getattr(rs, "logic_op", None)
+    if lop is not None:
+        # the logic op bypasses blending (GL 1.5 §4.1.10; pipeline/logicop.py)
+        from .logicop import apply as logic_apply
+        dst = color[:, pix] if dense else np.take(color, pix, axis=1, mode="wrap")
+        out = logic_apply(lop, rgba, dst)
+        if pj is not None:
+            probe.record("logic_op", op=lop, src=rgba[:, pj], dst=dst[:, pj], result=out[:, pj])
+    elif rs.blend:
         dst = color[:, pix] if dense else np.take(color, pix, axis=1, mode="wrap")
         out = blend(rgba, dst, rs, src_clamped=rgba_clamped)
         if pj is not None:

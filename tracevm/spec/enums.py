@@ -488,6 +488,11 @@ _gls([("KEEP", 0x1E00), ("INCR", 0x1E02), ("DECR", 0x1E03), ("INVERT", 0x150A),
       ("STENCIL_PASS_DEPTH_FAIL", 0x0B95), ("STENCIL_PASS_DEPTH_PASS", 0x0B96),
       ("STENCIL_REF", 0x0B97), ("STENCIL_WRITEMASK", 0x0B98), ("STENCIL_CLEAR_VALUE", 0x0B91)])
 _gl("INCR_WRAP", 0x8507, "EXT")
+# glLogicOp operations (GL 1.5 table 4.5; INVERT is registered with the stencil ops)
+_gls([("CLEAR", 0x1500), ("AND", 0x1501), ("AND_REVERSE", 0x1502), ("COPY", 0x1503),
+      ("AND_INVERTED", 0x1504), ("NOOP", 0x1505), ("XOR", 0x1506), ("OR", 0x1507),
+      ("NOR", 0x1508), ("EQUIV", 0x1509), ("OR_REVERSE", 0x150B), ("COPY_INVERTED", 0x150C),
+      ("OR_INVERTED", 0x150D), ("NAND", 0x150E), ("SET", 0x150F), ("LOGIC_OP_MODE", 0x0BF0)])
 _gl("DECR_WRAP", 0x8508, "EXT")
 # EXT_fog_coord (= GL 1.4 core as FOG_COORDINATE*; GL 1.5 renamed them FOG_COORD*, same
 # values): the GL 1.5 name is canonical, the 1.4 name and its _EXT spelling are aliases.

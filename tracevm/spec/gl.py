@@ -327,7 +327,6 @@ ENABLE_CAPS = _set(
 #: device warns once when a draw happens with one enabled (GL_DITHER is left out: it is on
 #: by default and dithering is implementation-dependent, GL 1.5 §4.1.9; tracevm rounds).
 UNMODELLED_CAPS = {
-    "GL_COLOR_LOGIC_OP": "logic ops",
     "GL_POINT_SMOOTH": "point antialiasing", "GL_LINE_SMOOTH": "line antialiasing",
     "GL_POLYGON_SMOOTH": "polygon antialiasing",
     **{f"GL_CLIP_PLANE{i}": "user clip planes" for i in range(6)},
@@ -349,6 +348,11 @@ BLEND_FACTORS = _set(
 # SRC_ALPHA_SATURATE stays a source factor only (GL 1.5 table 4.1).
 BLEND_SRC_FACTORS = BLEND_FACTORS
 BLEND_DST_FACTORS = BLEND_FACTORS - _set("SRC_ALPHA_SATURATE")
+
+#: glLogicOp opcodes (GL 1.5 table 4.5)
+LOGIC_OPS = _set("CLEAR", "AND", "AND_REVERSE", "COPY", "AND_INVERTED", "NOOP", "XOR", "OR",
+                 "NOR", "EQUIV", "INVERT", "OR_REVERSE", "COPY_INVERTED", "OR_INVERTED",
+                 "NAND", "SET")
 
 #: glStencilOp operations -> the pipeline's names (pipeline/stencil.py)
 STENCIL_OPS = {"GL_KEEP": "keep", "GL_ZERO": "zero", "GL_REPLACE": "replace",
@@ -658,6 +662,7 @@ _fn("glClear", _p("mask", _BF))
 _fn("glViewport", _p("x", _I), _p("y", _I), _p("width", _I), _p("height", _I))
 _fn("glScissor", _p("x", _I), _p("y", _I), _p("width", _I), _p("height", _I))
 # --- the stencil buffer (GL 1.5 §4.1.5, §4.2.2-3; EXT_stencil_wrap): 8 bits
+_fn("glLogicOp", _p("opcode", _E), doc="GL_COLOR_LOGIC_OP: 16 ops on the 8-bit values")
 _fn("glStencilFunc", _p("func", _E), _p("ref", _I), _p("mask", _U),
     doc="ref clamped to [0, 255]; (ref & mask) func (stencil & mask)")
 _fn("glStencilOp", _p("fail", _E), _p("zfail", _E), _p("zpass", _E),

@@ -90,6 +90,7 @@ class GLDevice(FragmentState, FogState, TransformState, ArrayState, TextureState
         self.unpack_alignment = 4
         self.fog = fog_defaults()
         self.polygon_offset = (0.0, 0.0)
+        self.logic_op = "GL_COPY"
         self.stencil_func = ("GL_ALWAYS", 0, 0xFF)
         self.stencil_ops = ("GL_KEEP", "GL_KEEP", "GL_KEEP")
         self.stencil_writemask = 0xFF
@@ -297,6 +298,7 @@ class GLDevice(FragmentState, FogState, TransformState, ArrayState, TextureState
             src_blend=_BLEND[src], dst_blend=_BLEND[dst], blend_color=self.blend_color,
             color_mask=self.color_mask, line_width=self.line_width, point_size=self.point_size,
             scissor=self._scissor_rect(),
+            logic_op=self.logic_op[3:].lower() if self.enables.get("GL_COLOR_LOGIC_OP") else None,
             offset_fill=bool(self.enables.get("GL_POLYGON_OFFSET_FILL")),
             offset_line=bool(self.enables.get("GL_POLYGON_OFFSET_LINE")),
             offset_point=bool(self.enables.get("GL_POLYGON_OFFSET_POINT")),

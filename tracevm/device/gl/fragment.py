@@ -3,7 +3,7 @@ culling, shading, polygon mode, widths, clears, scissor and viewport (GL 1.5 §3
 from __future__ import annotations
 
 from ...spec import gl as spec
-from .common import (E, GLError, _BLEND, _FUNC, _TARGETS, _invalid_enum)
+from .common import (E, GLError, N, _BLEND, _FUNC, _TARGETS, _invalid_enum)
 
 
 class FragmentState:
@@ -72,6 +72,9 @@ class FragmentState:
     def glPolygonMode(self, face, mode):
         self._enum(face, "face", {"GL_FRONT", "GL_BACK", "GL_FRONT_AND_BACK"})
         self.polygon_mode = self._enum(mode, "polygon mode", {"GL_POINT", "GL_LINE", "GL_FILL"})
+
+    def glLogicOp(self, opcode):
+        self.logic_op = self._enum(opcode, "logic op", {N(v) for v in spec.LOGIC_OPS})
 
     def glPolygonOffset(self, factor, units):
         self.polygon_offset = (self.num(factor, "factor"), self.num(units, "units"))
