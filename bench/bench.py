@@ -244,9 +244,9 @@ def _timing_backend():
             self.busy = 0.0
             self.draws = 0
 
-        def clear(self, color, depth, rect=None):
+        def clear(self, color, depth, rect=None, **stencil):
             t0 = time.perf_counter()
-            super().clear(color, depth, rect)
+            super().clear(color, depth, rect, **stencil)
             self.busy += time.perf_counter() - t0
 
         def draw(self, call):

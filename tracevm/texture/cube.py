@@ -29,6 +29,13 @@ _TABLE = (((2, -1.0), (1, -1.0), 0), ((2, 1.0), (1, -1.0), 0),
           ((0, 1.0), (1, -1.0), 2), ((0, -1.0), (1, -1.0), 2))
 
 
+_SI = np.array([t[0][0] for t in _TABLE])
+_SS = np.array([t[0][1] for t in _TABLE], _F32)
+_TI = np.array([t[1][0] for t in _TABLE])
+_TS = np.array([t[1][1] for t in _TABLE], _F32)
+_MI = np.array([t[2] for t in _TABLE])
+
+
 def select_faces(r: np.ndarray) -> np.ndarray:
     """r (3, n) direction -> (n,) int face index 0..5."""
     ax, ay, az = np.abs(r[0]), np.abs(r[1]), np.abs(r[2])
@@ -42,40 +49,31 @@ def select_faces(r: np.ndarray) -> np.ndarray:
 def face_coords(r: np.ndarray, face: np.ndarray, derivs=None):
     """Face coordinates (3, n) float32 (s, t, 0) for directions ``r`` (3, n) on ``face``,
     and, given the (6, n) derivatives of r, the (6, n) derivatives of (s, t, 0): for
-    u = s_c / |m_a|, du = (ds_c |m_a| - s_c d|m_a|) / m_a^2, halved."""
+    u = s_c / |m_a|, du = (ds_c |m_a| - s_c d|m_a|) / m_a^2, halved. One gather per
+    quantity (the table indexed by face), no per-face passes."""
     n = r.shape[1]
-    sc = np.empty(n, np.float64)
-    tc = np.empty(n, np.float64)
-    ma = np.empty(n, np.float64)
-    dsc = dtc = dma = None
-    if derivs is not None:
-        dsc = np.empty((2, n))
-        dtc = np.empty((2, n))
-        dma = np.empty((2, n))
-    r64 = r.astype(np.float64)
-    for f, ((si, ss), (ti, ts), mi) in enumerate(_TABLE):
-        sel = face == f
-        if not sel.any():
-            continue
-        sc[sel] = ss * r64[si, sel]
-        tc[sel] = ts * r64[ti, sel]
-        sign = np.sign(r64[mi, sel])
-        sign[sign == 0] = 1.0
-        ma[sel] = sign * r64[mi, sel]             # |m_a|
-        if derivs is not None:
-            for ax in range(2):
-                dsc[ax, sel] = ss * derivs[si + 3 * ax, sel]
-                dtc[ax, sel] = ts * derivs[ti + 3 * ax, sel]
-                dma[ax, sel] = sign * derivs[mi + 3 * ax, sel]
-    ma = np.where(ma > 0.0, ma, 1.0)
+    ar = np.arange(n)
+    si, ti, mi = _SI[face], _TI[face], _MI[face]
+    ss, ts = _SS[face], _TS[face]
+    r = np.asarray(r, _F32)
+    sc = ss * r[si, ar]
+    tc = ts * r[ti, ar]
+    mraw = r[mi, ar]
+    sign = np.where(mraw < 0, _F32(-1.0), _F32(1.0))
+    ma = sign * mraw                                   # |m_a|
+    ma = np.where(ma > 0.0, ma, _F32(1.0))
     out = np.zeros((3, n), _F32)
-    out[0] = (sc / ma + 1.0) * 0.5
-    out[1] = (tc / ma + 1.0) * 0.5
+    out[0] = (sc / ma + _F32(1.0)) * _F32(0.5)
+    out[1] = (tc / ma + _F32(1.0)) * _F32(0.5)
     if derivs is None:
         return out, None
+    dv = np.asarray(derivs, _F32)
     d = np.zeros((6, n), _F32)
     m2 = ma * ma
     for ax in range(2):
-        d[0 + 3 * ax] = 0.5 * (dsc[ax] * ma - sc * dma[ax]) / m2
-        d[1 + 3 * ax] = 0.5 * (dtc[ax] * ma - tc * dma[ax]) / m2
+        dsc = ss * dv[si + 3 * ax, ar]
+        dtc = ts * dv[ti + 3 * ax, ar]
+        dma = sign * dv[mi + 3 * ax, ar]
+        d[0 + 3 * ax] = _F32(0.5) * (dsc * ma - sc * dma) / m2
+        d[1 + 3 * ax] = _F32(0.5) * (dtc * ma - tc * dma) / m2
     return out, d

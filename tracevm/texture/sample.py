@@ -586,7 +586,7 @@ def _sample_cube(unit, tex, coords, derivs, api, collect=None, channels=None):
     """A cube map: per fragment the face by the major axis, then each face's fragments as a
     2D lookup of that face (texture/cube.py)."""
     face = select_faces(coords)
-    fc, fd = face_coords(coords, face, None if derivs is None else np.asarray(derivs, np.float64))
+    fc, fd = face_coords(coords, face, derivs)
     n = coords.shape[1]
     out = np.zeros((4, n), _F32)
     for f in np.unique(face).tolist():
