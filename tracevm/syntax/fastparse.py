@@ -38,7 +38,7 @@ from typing import Iterator, Optional
 
 from . import ast, numlist
 from . import parser as full
-from ..errors import Span, TraceError
+from ..errors import Span, TraceError, error
 from .preprocess import IncludeContext, Source
 
 # Lines longer than this are left to the full parser (and large initializers to its
@@ -80,6 +80,7 @@ def _bad_word(word: str) -> bool:
 
 
 _new = object.__new__
+_setattr = object.__setattr__
 
 
 def _node(cls, fields: dict, _new=_new):
@@ -88,9 +89,6 @@ def _node(cls, fields: dict, _new=_new):
     o = _new(cls)
     object.__setattr__(o, "__dict__", fields)
     return o
-
-
-_setattr = object.__setattr__
 
 
 def _span(name, line, c0, c1, _new=_new, _S=Span, _set=_setattr) -> Span:
@@ -106,13 +104,64 @@ class _NotFast(Exception):
 _NUM = re.compile(r"\.?[0-9](?:[eEpP][+-]|[0-9A-Za-z_.])*\Z")
 _NAME = re.compile(_IDENT + r"\Z")
 
-# piece of argument text (between commas, with its spaces) -> its shape, or None when the
-# fast path does not take it. Shapes: ("name", id, lead, n) / ("num", text, lead, n) /
-# ("neg"/"pos", "name"|"num", text, lead, sign_gap, n) / ("amp", id, lead, gap, n).
+# piece of argument text (between commas or bars, with its spaces) -> a function
+# make(file, line, col) building its node, given the column where the piece starts; None
+# when the fast path does not take the piece. Bounded: numbers make new pieces.
 _PIECES: dict = {}
 
 
-def _piece_shape(piece: str):
+def _leaf_maker(kind: str, text: str, off: int):
+    """make(file, line, col) for a Name or Num whose text starts ``off`` columns into its
+    piece. A number's value is computed here, once per distinct text. (The two builders
+    are written out separately on purpose: they run once per argument of every line.)"""
+    n = len(text)
+    if kind == "name":
+        def make(file, line, col, _new=_new, _set=_setattr, _S=Span, _N=ast.Name):
+            c0 = col + off
+            sp = _new(_S)
+            _set(sp, "__dict__", {"file": file, "line": line, "col": c0, "end_line": line,
+                                  "end_col": c0 + n})
+            o = _new(_N)
+            _set(o, "__dict__", {"span": sp, "id": text})
+            return o
+        return make
+    try:
+        value = full.parse_number(text, Span("", 0, 0, 0, 0))
+    except TraceError:
+        def make(file, line, col):           # a bad literal: its error, with its span
+            c0 = col + off
+            full.parse_number(text, Span(file, line, c0, line, c0 + n))
+        return make
+
+    def make(file, line, col, _new=_new, _set=_setattr, _S=Span, _N=ast.Num):
+        c0 = col + off
+        sp = _new(_S)
+        _set(sp, "__dict__", {"file": file, "line": line, "col": c0, "end_line": line,
+                              "end_col": c0 + n})
+        o = _new(_N)
+        _set(o, "__dict__", {"span": sp, "value": value, "text": text})
+        return o
+    return make
+
+
+def _wrap_maker(cls, op: Optional[str], off: int, inner, inner_end: int):
+    """make() for ``-x`` / ``+x`` (Unary) or ``&x`` (AddrOf) starting ``off`` columns into
+    the piece, around ``inner``'s node, which ends ``inner_end`` columns in."""
+    def make(file, line, col, _new=_new, _set=_setattr, _S=Span):
+        operand = inner(file, line, col)
+        sp = _new(_S)
+        _set(sp, "__dict__", {"file": file, "line": line, "col": col + off, "end_line": line,
+                              "end_col": col + inner_end})
+        o = _new(cls)
+        if op is None:
+            _set(o, "__dict__", {"span": sp, "operand": operand})
+        else:
+            _set(o, "__dict__", {"span": sp, "op": op, "operand": operand})
+        return o
+    return make
+
+
+def _piece_maker(piece: str):
     lead = len(piece) - len(piece.lstrip(" \t"))
     core = piece.strip(" \t")
     if not core:
@@ -121,53 +170,33 @@ def _piece_shape(piece: str):
     if c in "-+&":
         rest = core[1:]
         body = rest.lstrip(" \t")
-        gap = len(rest) - len(body)
-        if c == "&":
-            if _NAME.match(body) and not _bad_word(body):
-                return ("amp", body, lead, gap, len(core))
-            return None
+        at = lead + 1 + len(rest) - len(body)       # where the operand starts
+        end = lead + len(core)
         if _NAME.match(body) and not _bad_word(body):
-            return ("neg" if c == "-" else "pos", "name", body, lead, gap, len(core))
-        if _NUM.match(body):
-            return ("neg" if c == "-" else "pos", "num", body, lead, gap, len(core))
-        return None
+            inner = _leaf_maker("name", body, at)
+        elif c != "&" and _NUM.match(body):
+            inner = _leaf_maker("num", body, at)
+        else:
+            return None
+        if c == "&":
+            return _wrap_maker(ast.AddrOf, None, lead, inner, end)
+        return _wrap_maker(ast.Unary, c, lead, inner, end)
     if _NAME.match(core):
-        return None if _bad_word(core) else ("name", core, lead, len(core))
+        return None if _bad_word(core) else _leaf_maker("name", core, lead)
     if _NUM.match(core):
-        return ("num", core, lead, len(core))
+        return _leaf_maker("num", core, lead)
     return None
 
 
-_VALUES: dict = {}        # number text -> its value (None: a bad literal)
-
-
-def _leaf(kind: str, text: str, name: str, line: int, c0: int):
-    sp = _span(name, line, c0, c0 + len(text))
-    if kind == "name":
-        return _node(ast.Name, {"span": sp, "id": text})
-    v = _VALUES.get(text)
-    if v is None:
-        v = full.parse_number(text, sp)      # raises for a bad literal, with its span
-        if len(_VALUES) > 100_000:
-            _VALUES.clear()
-        _VALUES[text] = v
-    return _node(ast.Num, {"span": sp, "value": v, "text": text})
-
-
-def _build_piece(shape, name: str, line: int, col: int):
-    """The node of one argument piece whose text starts at column ``col``."""
-    k = shape[0]
-    if k == "name" or k == "num":
-        return _leaf(k, shape[1], name, line, col + shape[2])
-    if k == "amp":
-        c0 = col + shape[2]
-        operand = _leaf("name", shape[1], name, line, c0 + 1 + shape[3])
-        return _node(ast.AddrOf, {"span": _span(name, line, c0, operand.span.end_col),
-                                  "operand": operand})
-    c0 = col + shape[3]
-    operand = _leaf(shape[1], shape[2], name, line, c0 + 1 + shape[4])
-    return _node(ast.Unary, {"span": _span(name, line, c0, operand.span.end_col),
-                             "op": "-" if k == "neg" else "+", "operand": operand})
+def _maker(piece: str):
+    m = _PIECES.get(piece, False)
+    if m is False:
+        if len(_PIECES) > 100_000:
+            _PIECES.clear()
+        m = _PIECES[piece] = _piece_maker(piece)
+    if m is None:
+        raise _NotFast
+    return m
 
 
 def _parse_args(text: str, base: int, name: str, line: int) -> tuple:
@@ -179,32 +208,24 @@ def _parse_args(text: str, base: int, name: str, line: int) -> tuple:
         return _parse_args_tokens(text, base, name, line)
     args = []
     col = base
+    pieces = _PIECES
     for piece in text.split(","):
         if "|" in piece:
             node = None
             pcol = col
             for part in piece.split("|"):
-                shape = _PIECES.get(part, False)
-                if shape is False:
-                    shape = _PIECES[part] = _piece_shape(part)
-                if shape is None:
-                    raise _NotFast
-                right = _build_piece(shape, name, line, pcol)
+                right = _maker(part)(name, line, pcol)
                 node = right if node is None else _node(
                     ast.Binary, {"span": _span(name, line, node.span.col, right.span.end_col),
                                  "op": "|", "left": node, "right": right})
                 pcol += len(part) + 1
+            args.append(node)
         else:
-            shape = _PIECES.get(piece, False)
-            if shape is False:
-                shape = _PIECES[piece] = _piece_shape(piece)
-            if shape is None:
-                raise _NotFast
-            node = _build_piece(shape, name, line, col)
-        args.append(node)
+            m = pieces.get(piece)
+            if m is None:
+                m = _maker(piece)
+            args.append(m(name, line, col))
         col += len(piece) + 1
-    if len(_PIECES) > 100_000:     # numbers make new pieces; keep the cache bounded
-        _PIECES.clear()
     return tuple(args)
 
 
@@ -277,8 +298,13 @@ def _parse_term(toks, i, name, line):
     return _node(ast.Str, {"span": _span(name, line, c0, c1), "value": val[1:-1]}), i + 1
 
 
-def fast_statement(line_text: str, name: str, lineno: int):
-    """The :class:`ast.ExprStmt` of a call line the fast path takes, or None."""
+# line text -> what fast_statement needs to rebuild its nodes at another line number (the
+# line's shape), or None when the fast path does not take the line. A flat trace repeats
+# its state calls word for word, so most lines are found here and skip the expressions.
+_LINES: dict = {}
+
+
+def _line_shape(line_text: str):
     if len(line_text) > _MAX_FAST_LINE:
         return None
     m = _CALL_LINE_PLAIN.match(line_text)
@@ -291,23 +317,49 @@ def fast_statement(line_text: str, name: str, lineno: int):
     recv, fname = m.group(2), m.group(3)
     if _bad_word(fname) or (recv is not None and _bad_word(recv)):
         return None
-    try:
-        args = _parse_args(m.group(4), m.start(4) + 1, name, lineno)
-    except _NotFast:
-        return None
+    args_text = m.group(4)
     start = m.end(1) + 1
-    close = m.end(4) + 2                         # column after ')'
-    semi = line_text.index(";", m.end(4) + 1) + 2  # column after ';'
+    close = m.end(4) + 2                               # column after ')'
+    semi = line_text.index(";", m.end(4) + 1) + 2      # column after ';'
+    c0 = m.start(3) + 1
+    return (recv, fname, args_text, m.start(4) + 1, start, close, semi, c0, c0 + len(fname))
+
+
+def fast_statement(line_text: str, name: str, lineno: int, _new=_new, _set=_setattr,
+                   _S=Span, _ES=ast.ExprStmt, _C=ast.Call, _M=ast.MethodCall):
+    """The :class:`ast.ExprStmt` of a call line the fast path takes, or None."""
+    shape = _LINES.get(line_text, False)
+    if shape is False:
+        shape = _line_shape(line_text)
+        if len(_LINES) > 50_000:
+            _LINES.clear()
+        _LINES[line_text] = shape
+    if shape is None:
+        return None
+    recv, fname, args_text, base, start, close, semi, c0, c1 = shape
+    try:
+        args = _parse_args(args_text, base, name, lineno)
+    except _NotFast:
+        _LINES[line_text] = None
+        return None
+    sp = _new(_S)
+    _set(sp, "__dict__", {"file": name, "line": lineno, "col": start, "end_line": lineno,
+                          "end_col": close})
+    nsp = _new(_S)
+    _set(nsp, "__dict__", {"file": name, "line": lineno, "col": c0, "end_line": lineno,
+                           "end_col": c1})
+    expr = _new(_C if recv is None else _M)
     if recv is None:
-        c0 = m.start(3) + 1
-        expr = _node(ast.Call, {"span": _span(name, lineno, start, close), "name": fname,
-                                "args": args, "name_span": _span(name, lineno, c0, c0 + len(fname))})
+        _set(expr, "__dict__", {"span": sp, "name": fname, "args": args, "name_span": nsp})
     else:
-        c0 = m.start(3) + 1
-        expr = _node(ast.MethodCall, {"span": _span(name, lineno, start, close), "receiver": recv,
-                                      "method": fname, "args": args,
-                                      "method_span": _span(name, lineno, c0, c0 + len(fname))})
-    return _node(ast.ExprStmt, {"span": _span(name, lineno, start, semi), "expr": expr})
+        _set(expr, "__dict__", {"span": sp, "receiver": recv, "method": fname, "args": args,
+                                "method_span": nsp})
+    ssp = _new(_S)
+    _set(ssp, "__dict__", {"file": name, "line": lineno, "col": start, "end_line": lineno,
+                           "end_col": semi})
+    st = _new(_ES)
+    _set(st, "__dict__", {"span": ssp, "expr": expr})
+    return st
 
 
 # ------------------------------------------------------------------ chunk completeness
@@ -380,6 +432,10 @@ def _starts_with_else(line: str) -> bool:
 
 #: complete chunks are handed to the parser once they hold this many lines (bounded memory)
 _CHUNK_LINES = 64
+#: the longest statement the LALR parser is given (after long number lists are taken out):
+#: its tree costs about a hundred times the text (measured: a 3 MiB nested vertex list
+#: takes 400 MB), so a larger one is an error rather than a run out of memory
+MAX_STATEMENT_CHARS = 4 << 20
 
 
 def iter_items(src: Source, ctx: IncludeContext) -> Iterator:
@@ -444,6 +500,7 @@ def _items(src: Source, ctx: IncludeContext):
     pending_start = None        # text offset of the pending chunk's first line
     pending_line = 0
     pending_lines = 0
+    pending_size = 0
     parts: list = []            # the pending chunk's lines (long number lists replaced)
     big: dict = {}              # ... and the values of those lists
     comp: Optional[_Completeness] = None
@@ -490,11 +547,18 @@ def _items(src: Source, ctx: IncludeContext):
                     yield st
                 continue
         if pending_start is None:
-            pending_start, pending_line, pending_lines = a, lineno, 0
+            pending_start, pending_line, pending_lines, pending_size = a, lineno, 0, 0
             comp = _Completeness()
         if len(line) >= 200 and "{" in line and not comp.in_comment:
             line = _take_big_lists(line, lineno, big)
         parts.append(line)
+        pending_size += len(line)
+        if pending_size > MAX_STATEMENT_CHARS:
+            raise error(f"a statement of more than {MAX_STATEMENT_CHARS >> 20} MiB starts here; "
+                        "tracevm parses statements up to that size, long lists of plain "
+                        "numbers excepted (those are read as arrays: a flat list of "
+                        "numbers, or data loaded from a file, fits any size)",
+                        Span(name, pending_line, 1, pending_line, 2))
         comp.add(line)
         pending_lines += 1
     if pending_start is not None:
