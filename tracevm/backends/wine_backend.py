@@ -270,7 +270,10 @@ class WineBackend(Backend):
             body += struct.pack("<4i", *(int(v) for v in r))
         self._send("CLEAR", body)
 
-    def clear(self, color, depth, rect=None) -> None:
+    def clear(self, color, depth, rect=None, stencil=None, stencil_mask=0xFF) -> None:
+        if stencil is not None:
+            raise error("the wine backend has no stencil buffer yet (the replayer creates a "
+                        "depth-only surface and Clear's stencil value is not sent)")
         self._ensure_target()
         flags = 0
         col = 0
@@ -390,6 +393,13 @@ class WineBackend(Backend):
             raise error("the wine backend replays Direct3D traces only (this is an OpenGL "
                         "trace: use --backend gl)", call.span)
         self._ensure_target()
+        if getattr(call.raster, "stencil_test", False):
+            raise error("the wine backend has no stencil buffer yet: this draw uses the "
+                        "stencil test", call.span)
+        if any(getattr(u, "texture", None) is not None and u.texture.target == "cube"
+               for u in call.units):
+            raise error("the wine backend does not replay cube textures yet (the replayer "
+                        "creates 2D surfaces only)", call.span)
         raw = call.raw_state
         d = raw["draw"]
         n = call.call_no
