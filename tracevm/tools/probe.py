@@ -159,6 +159,12 @@ def format_event(ev: dict) -> list:
         return [f"fog: f {fmt_field('factor', g('factor'))} toward "
                 f"{fmt_field('color', list(g('color', ())))} -> rgba = "
                 f"{fmt_color(_tolist(g('rgba', ())))}"]
+    if kind == "stencil_test":
+        res = "passed" if g("passed") else "FAILED (fragment discarded)"
+        dp = g("depth_passed")
+        dtxt = "" if dp is None else (", depth passed" if dp else ", depth failed")
+        return [f"stencil test: ref {g('ref')} & 0x{g('mask'):02X} {g('func')} stored "
+                f"{g('stored')}{dtxt} -> {res}; stencil now {g('written')}"]
     if kind == "alpha_test":
         res = "passed" if g("passed") else "FAILED (fragment discarded)"
         return [f"alpha test: {fmt_field('value', g('value'))} {g('func')} "
