@@ -78,6 +78,8 @@ def test_installed_package_is_not_the_work_tree(installed, tmp_path):
     assert (where / "grammars" / "trace.lark").is_file(), "the grammar is not installed"
     # the wine backend's replayer source is package data (compiled on first use)
     assert (where / "backends" / "wine" / "replay.c").is_file(), "replay.c is not installed"
+    for name in ("index.html", "app.js", "highlight.js", "style.css"):   # the workbench page
+        assert (where / "serve" / "static" / name).is_file(), f"serve/static/{name} is not installed"
 
 
 def test_installed_console_script_checks_and_runs(installed, tmp_path):

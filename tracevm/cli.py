@@ -91,12 +91,19 @@ def exists_or_report(path: str) -> bool:
     return True
 
 
-def load_or_report(path: str):
-    """Parse a trace; on error print the diagnostics and return None."""
+def load_or_report(path: str, strict: bool = False):
+    """Parse a trace (or import an apitrace capture, printing the import's warnings); on
+    error print the diagnostics and return None."""
     if not Path(path).is_file():
         print(f"tracevm: error: {path}: no such file", file=sys.stderr)
         return None
     try:
+        from .capture.container import is_capture
+        if is_capture(path):
+            trace = api.load_capture(path, strict=strict)
+            for w in trace.capture.warnings:
+                print(w.format(path), file=sys.stderr)
+            return trace
         return api.load(path)
     except TraceError as e:
         report(e)
@@ -139,6 +146,11 @@ def cmd_run(args) -> int:
     if not exists_or_report(args.trace):
         return 1
     trace = args.trace          # read and run statement by statement (tracevm.stream)
+    from .capture.container import is_capture
+    if is_capture(trace):       # an apitrace capture: imported in memory, its warnings shown
+        trace = load_or_report(args.trace, strict=args.strict)
+        if trace is None:
+            return 1
     out = Path(args.output) if args.output else None
     if out is not None and out.suffix.lower() not in (".png", ".gif", ".apng"):
         print(f"tracevm: error: -o {out}: the output must end in .png, .gif or .apng", file=sys.stderr)
@@ -252,11 +264,21 @@ def build_parser() -> argparse.ArgumentParser:
         add_dump_state_arguments(d)
     d.set_defaults(func=cmd_dump)
 
+    im_help = "an apitrace capture as a tracevm trace (+ .npz arrays)"
+    if _WANTED in (None, "import"):
+        from .capture.command import add_import_arguments, cmd_import
+        im = sub.add_parser("import", help=im_help)
+        add_import_arguments(im)
+        im.set_defaults(func=cmd_import)
+    else:
+        sub.add_parser("import", help=im_help, add_help=False)   # listed, not loaded
+
     _add_tool(sub, "diff-state", "diff_state", "statedump", "compare two traces' states at matching draws")
     _add_tool(sub, "probe", "probe", "probe", "pixel history: every fragment that touched a pixel")
     _add_tool(sub, "explain", "explain", "explain", "the combiner program at a draw as equations and a picture")
     _add_tool(sub, "test", "test", "golden", "run traces against their golden expectations")
     _add_tool(sub, "compare", "compare", "compare", "render with two backends and compare")
+    _add_tool(sub, "serve", "serve", "serve", "the browser workbench over a folder of traces")
     return p
 
 

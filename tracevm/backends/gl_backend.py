@@ -516,14 +516,13 @@ class GLBackend(Backend):
         else:
             GL.glEnable(GL.GL_COLOR_LOGIC_OP)
             GL.glLogicOp(getattr(GL, "GL_" + lop.upper()))
-        sc = getattr(r, "scissor", None)
-        if sc is None:
-            GL.glDisable(GL.GL_SCISSOR_TEST)
-        else:
-            i0, j0, i1, j1 = (int(v) for v in sc)
-            w, h = max(i1 - i0 + 1, 0), max(j1 - j0 + 1, 0)
+        box = getattr(call.vertex_state, "scissor_box", None)
+        if box is not None:     # the GL device's scissor box, window coordinates
+            bx, by, bw, bh = (int(v) for v in box)
             GL.glEnable(GL.GL_SCISSOR_TEST)
-            GL.glScissor(i0, j0 if self._flipped else self.height - j1 - 1, w, h)
+            GL.glScissor(bx, self.height - (by + bh) if self._flipped else by, bw, bh)
+        else:
+            GL.glDisable(GL.GL_SCISSOR_TEST)
         color_sum = call.program.specular_add if call.api == "d3d" else bool(
             call.raw_state.get("color_sum", call.program.specular_add))
         if color_sum:
@@ -535,8 +534,10 @@ class GLBackend(Backend):
     def _lighting(self, call: DrawCall) -> None:
         GL = self.GL
         lt = call.vertex_state.lighting
-        if call.api == "d3d" or lt is None or not lt.enabled:
-            # D3D lighting is computed on the CPU with the reference vertex stage (_arrays).
+        if call.api == "d3d" or lt is None or not lt.enabled or self._cpu_lit(call):
+            # D3D lighting -- and GL lighting with per-vertex materials (glMaterial inside
+            # glBegin/glEnd, which vertex arrays cannot carry) -- is computed on the CPU
+            # with the reference vertex stage (_arrays).
             GL.glDisable(GL.GL_LIGHTING)
             GL.glDisable(GL.GL_COLOR_MATERIAL)
             GL.glDisable(GL.GL_NORMALIZE)
@@ -618,6 +619,14 @@ class GLBackend(Backend):
             lt = call.vertex_state.lighting
             if lt is not None and lt.enabled and not v.pretransformed:
                 color, spec4 = self._d3d_lit_colors(call)
+        elif self._cpu_lit(call):
+            from ..pipeline.vertex import light_gl
+            fp, fs, bp, _ = light_gl(v, call.vertex_state)
+            if bp is not None:
+                self._fail("two-sided lighting with per-vertex materials (glMaterial inside "
+                           "glBegin/glEnd) cannot be expressed with vertex arrays", call)
+            color = np.ascontiguousarray(np.clip(fp, 0.0, 1.0), np.float32)
+            spec4 = np.clip(fs, 0.0, 1.0).astype(np.float32)
         if spec4.shape[1] < 4:
             spec4 = np.concatenate([spec4, np.zeros((n, 4 - spec4.shape[1]), np.float32)], axis=1)
         spec4 = np.ascontiguousarray(spec4, np.float32)
@@ -767,6 +776,12 @@ class GLBackend(Backend):
         GL.glFogi(GL.GL_FOG_COORD_SRC, GL.GL_FOG_COORD)
         GL.glEnableClientState(GL.GL_FOG_COORD_ARRAY)
         GL.glFogCoordPointer(GL.GL_FLOAT, 0, arr)
+
+    @staticmethod
+    def _cpu_lit(call: DrawCall) -> bool:
+        lt = call.vertex_state.lighting
+        return (call.api == "gl" and lt is not None and lt.enabled
+                and getattr(call.vertices, "materials", None) is not None)
 
     def _d3d_lit_colors(self, call: DrawCall):
         """D3D lighting is not GL's model (no D3D light range, different spot falloff, DX6's

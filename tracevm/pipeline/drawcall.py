@@ -51,6 +51,10 @@ class Vertices:
     has_specular: bool = False
     has_normal: bool = False
     fog_coord: Optional[np.ndarray] = None
+    #: GL material colours per vertex, when glMaterial changed them between glBegin and
+    #: glEnd (GL 1.5 §2.7): {"front"|"back": {"ambient"|"diffuse"|"specular"|"emission":
+    #: (n, 4) float64}}; None: the draw's Lighting.material holds for every vertex
+    materials: Optional[dict] = None
 
     @property
     def count(self) -> int:
@@ -176,6 +180,8 @@ class VertexState:
         always-projective lookup; GL passes True).
     texgen: list of 8 entries, None or a :class:`TexGen` applied to the unit's coordinates
         before its texture matrix.
+    scissor_box: None (no scissor test) or GL's (x, y, width, height) in window
+        coordinates (bottom-left origin): fragments outside it are discarded (GL 1.5 §4.1.2).
     """
 
     modelview: np.ndarray
@@ -186,6 +192,7 @@ class VertexState:
     texture_projected: list = field(default_factory=lambda: [False] * 8)
     lighting: Lighting = None
     texgen: list = field(default_factory=lambda: [None] * 8)
+    scissor_box: Optional[tuple] = None
 
 
 @dataclass
@@ -223,9 +230,6 @@ class RasterState:
     point_size: float = 1.0
     # GL_COLOR_LOGIC_OP (pipeline/logicop.py): None, or the op name ("xor", "and", ...)
     logic_op: Optional[str] = None
-    # GL's scissor test for the draw: None, or the (i0, j0, i1, j1) inclusive screen pixel
-    # rectangle (top-left origin) fragments must lie in (GL 1.5 §4.1.2)
-    scissor: Optional[tuple] = None
     # Depth offset (pipeline/offset.py): enabled per polygon rasterization mode (GL's
     # POLYGON_OFFSET_FILL / LINE / POINT; D3D ZBIAS sets fill, wireframe and point alike)
     offset_fill: bool = False

@@ -59,6 +59,13 @@ def screen_map(vs, rt_width: int, rt_height: int, pretransformed: bool) -> Scree
     i1 = min(rt_width - 1, math.ceil(vx + vw - c) - 1)
     j0 = max(0, math.ceil(top - c))
     j1 = min(rt_height - 1, math.ceil(top + vh - c) - 1)
+    box = getattr(vs, "scissor_box", None)
+    if box is not None:
+        # the scissor test (GL 1.5 §4.1.2): window x in [bx, bx + bw), y in [by, by + bh);
+        # rows are counted from the top here
+        bx, by, bw, bh = box
+        i0, i1 = max(i0, bx), min(i1, bx + bw - 1)
+        j0, j1 = max(j0, rt_height - (by + bh)), min(j1, rt_height - by - 1)
     scissor = (i0, j0, i1, j1)
     if pretransformed:
         return ScreenMap(0.0, 1.0, 0.0, 1.0, 0.0, 1.0, c, scissor)
@@ -239,13 +246,18 @@ def light_d3d(vertices, vs):
     return np.clip(diffuse, 0.0, 1.0), np.clip(specular, 0.0, 1.0)
 
 
-def _gl_material_arrays(mat, vertices, color_material, n):
-    """Material colours as (n, 4) arrays, with GL colour material substituting the
-    current colour for the tracked property (GL 1.5 §2.14.3)."""
+def _gl_material_arrays(mat, vertices, color_material, n, side="front"):
+    """Material colours as (n, 4) arrays -- the vertices' own when glMaterial changed
+    them inside glBegin/glEnd -- with GL colour material substituting the current colour
+    for the tracked property (GL 1.5 §2.14.3)."""
     col = np.asarray(vertices.color, np.float64)
+    per_vertex = (getattr(vertices, "materials", None) or {}).get(side)
     props = {}
     for name in ("ambient", "diffuse", "specular", "emission"):
-        props[name] = np.tile(_rgba(getattr(mat, name)), (n, 1))
+        if per_vertex is not None:
+            props[name] = per_vertex[name]
+        else:
+            props[name] = np.tile(_rgba(getattr(mat, name)), (n, 1))
     cm = (color_material or "").upper().replace("GL_", "")
     if cm:
         targets = {"AMBIENT_AND_DIFFUSE": ("ambient", "diffuse")}.get(cm, (cm.lower(),))
@@ -255,10 +267,10 @@ def _gl_material_arrays(mat, vertices, color_material, n):
     return props
 
 
-def _light_gl_side(vertices, vs, mat, P, N, V):
+def _light_gl_side(vertices, vs, mat, P, N, V, side="front"):
     L = vs.lighting
     n = vertices.count
-    m = _gl_material_arrays(mat, vertices, L.color_material, n)
+    m = _gl_material_arrays(mat, vertices, L.color_material, n, side)
     Ga = _rgba(L.ambient)
     prim = m["emission"][:, :3] + m["ambient"][:, :3] * Ga[None, :3]
     spec = np.zeros((n, 3))
@@ -335,7 +347,7 @@ def light_gl(vertices, vs):
     if not L.two_side:
         return fp, fs, None, None
     back = L.back_material if L.back_material is not None else front
-    bp, bs = _light_gl_side(vertices, vs, back, P, -N, V)
+    bp, bs = _light_gl_side(vertices, vs, back, P, -N, V, "back")
     return fp, fs, bp, bs
 
 

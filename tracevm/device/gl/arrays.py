@@ -145,12 +145,15 @@ class ArrayState:
             raise GLError("GL_INVALID_OPERATION", "glBegin inside glBegin/glEnd")
         self.begin = self._enum(mode, "primitive mode", set(_PRIM))
         self.immediate = []
+        self._vertex_materials = None
 
     def _emit(self, pos):
         p = [0.0, 0.0, 0.0, 1.0]
         p[:len(pos)] = pos
         self.immediate.append((tuple(p), self.color, self.secondary, self.normal,
                                tuple(u.texcoord for u in self.units), self.fog_coord))
+        if self._vertex_materials is not None:
+            self._vertex_materials.append(self._material_snapshot())
 
     def _vertex(self, vals):
         if self.begin is None:
@@ -202,9 +205,16 @@ class ArrayState:
         nrm = np.array([v[3] for v in verts], dtype=np.float64)
         tcs = [np.array([v[4][u] for v in verts], dtype=np.float32) for u in range(8)]
         fogc = np.array([v[5] for v in verts], dtype=np.float64)
+        mats = None
+        if self._vertex_materials is not None:
+            vm = np.array(self._vertex_materials, dtype=np.float64)   # (n, side, prop, 4)
+            mats = {side: dict(zip(("ambient", "diffuse", "specular", "emission"),
+                                   (vm[:, k, j] for j in range(4))))
+                    for k, side in enumerate(("front", "back"))}
+            self._vertex_materials = None
         self._draw(prim, Vertices(position=pos, color=col, specular=sec, texcoords=tcs,
                                   normal=nrm, has_color=True, has_specular=True, has_normal=True,
-                                  fog_coord=fogc),
+                                  fog_coord=fogc, materials=mats),
                    None)
 
     # ------------------------------------------------------------ vertex arrays

@@ -54,6 +54,7 @@ class GLDevice(FragmentState, FogState, TransformState, ArrayState, TextureState
         self.normal = (0.0, 0.0, 1.0)
         self.begin: Optional[str] = None
         self.immediate: list = []
+        self._vertex_materials: Optional[list] = None
         self.enables = {"GL_DITHER": True}
         self.blend = ("GL_ONE", "GL_ZERO")
         self.blend_color = (0.0, 0.0, 0.0, 0.0)
@@ -219,14 +220,6 @@ class GLDevice(FragmentState, FogState, TransformState, ArrayState, TextureState
 
     # ------------------------------------------------------------ drawing
 
-    def _scissor_rect(self):
-        """GL_SCISSOR_TEST's box in screen pixels (i0, j0, i1, j1) inclusive, or None. The
-        initial box is the whole window (GL 1.5 table 6.17)."""
-        if not self.enables.get("GL_SCISSOR_TEST"):
-            return None
-        x, y, w, h = self.scissor if self.scissor is not None else (0, 0, self.width, self.height)
-        # window rows y .. y + h - 1 (up) are screen rows H - y - h .. H - y - 1 (down)
-        return (x, self.height - y - h, x + w - 1, self.height - y - 1)
 
     def _draw(self, prim: str, verts: Vertices, indices):
         for cap, what in spec.UNMODELLED_CAPS.items():
@@ -279,7 +272,8 @@ class GLDevice(FragmentState, FogState, TransformState, ArrayState, TextureState
                          projection=self.stacks["GL_PROJECTION"][-1].copy(),
                          viewport=(x, y, w, h, self.depth_range[0], self.depth_range[1]), api="gl",
                          texture_matrices=tex_m, texture_projected=[True] * 8, lighting=lighting,
-                         texgen=[self.texgen_state(i) for i in range(8)])
+                         texgen=[self.texgen_state(i) for i in range(8)],
+                         scissor_box=self.scissor if self.enables.get("GL_SCISSOR_TEST") else None)
         cull = "none"
         if self.enables.get("GL_CULL_FACE"):
             # GL decides facing by the winding in window coordinates (y up) -- the winding as
@@ -297,7 +291,6 @@ class GLDevice(FragmentState, FogState, TransformState, ArrayState, TextureState
             alpha_func=_FUNC[af], alpha_ref=aref, blend=bool(self.enables.get("GL_BLEND")),
             src_blend=_BLEND[src], dst_blend=_BLEND[dst], blend_color=self.blend_color,
             color_mask=self.color_mask, line_width=self.line_width, point_size=self.point_size,
-            scissor=self._scissor_rect(),
             logic_op=self.logic_op[3:].lower() if self.enables.get("GL_COLOR_LOGIC_OP") else None,
             offset_fill=bool(self.enables.get("GL_POLYGON_OFFSET_FILL")),
             offset_line=bool(self.enables.get("GL_POLYGON_OFFSET_LINE")),

@@ -192,6 +192,8 @@ class TransformState:
     def _material(self, face, pname, values, integer):
         f = self._enum(face, "face", {"GL_FRONT", "GL_BACK", "GL_FRONT_AND_BACK"})
         name = self._enum(pname, "material parameter", _names(spec.MATERIAL_PNAMES))
+        if self.begin is not None and self.immediate:
+            self._material_in_begin(name)
         faces = ["front", "back"] if f == "GL_FRONT_AND_BACK" else [f[3:].lower()]
         for fc in faces:
             m = self.materials[fc]
@@ -216,6 +218,24 @@ class TransformState:
 
     def glMaterialfv(self, face, pname, params):
         self._material(face, pname, self.floats(params), False)
+
+    def _material_snapshot(self) -> tuple:
+        def rgba(v):
+            v = tuple(float(x) for x in v)[:4]
+            return v + (0.0, 0.0, 0.0, 1.0)[len(v):]
+        return tuple((rgba(m.ambient), rgba(m.diffuse), rgba(m.specular), rgba(m.emission))
+                     for m in (self.materials["front"], self.materials["back"]))
+
+    def _material_in_begin(self, name: str) -> None:
+        # GL 1.5 §2.7 allows glMaterial between glBegin and glEnd: it changes the material
+        # of the vertices that follow. From the first such change on, every vertex of the
+        # primitive carries its material colours (the ones before it, the old material).
+        if self._vertex_materials is None:
+            self._vertex_materials = [self._material_snapshot()] * len(self.immediate)
+        if name == "GL_SHININESS":
+            self._warn_once("shininess-in-begin", "GL_SHININESS changed between glBegin and "
+                            "glEnd: tracevm uses the exponent in force at glEnd for the whole "
+                            "primitive")
 
     def glMaterialiv(self, face, pname, params):
         self._material(face, pname, self.floats(params), True)
