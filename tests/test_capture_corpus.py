@@ -29,7 +29,6 @@ CAPTURES = sorted(MANIFEST["captures"])
 #: what is modelled shows here.
 UNSUPPORTED = {
     "blend-func": {"glBlendFuncSeparate", "glBlendEquationSeparate"},   # GL 1.4 / 2.0
-    "fog-modes": {"glFogf", "glFogfv", "glFogi"},
 }
 RUN_WARNINGS = {
     # the program enables client arrays with glEnable (GL 1.5 §2.8 says glEnableClientState;
@@ -37,7 +36,6 @@ RUN_WARNINGS = {
     # accepts it as client state)
     "color-material-array": ["GL_COLOR_ARRAY is not a valid capability for glEnable",
                              "GL_VERTEX_ARRAY is not a valid capability for glEnable"],
-    "fog-modes": ["tracevm does not model fog"],
     # a 160x160 texture: GL 1.x needs powers of two (GL 1.5 §3.8.1); Mesa has GL 2.0's NPOT
     "linear-texture": ["160 is not a power of two"],
 }
@@ -46,7 +44,6 @@ RUN_WARNINGS = {
 DIFFERS = {
     "blend-func": {1: "glBlendFuncSeparate / glBlendEquationSeparate"},
     "color-material-array": {0: "glEnable(GL_COLOR_ARRAY)", 1: "glEnable(GL_COLOR_ARRAY)"},
-    "fog-modes": {0: "fog"},
     "linear-texture": {0: "a non-power-of-two texture"},
 }
 

@@ -231,13 +231,14 @@ def test_text_trace_is_not_a_capture():
 
 
 def test_unsupported_calls_warn_and_strict_fails(tmp_path, capsys):
-    fog = HERE / "fog-modes.trace"
-    out = tmp_path / "fog.trace"
+    # (fog-modes was the example until fog was modelled; glBlendFuncSeparate is GL 1.4)
+    fog = HERE / "blend-func.trace"
+    out = tmp_path / "blend.trace"
     assert main(["import", str(fog), "-o", str(out), "--report"]) == 0
     captured = capsys.readouterr()
-    assert "call 15: warning: glFogfv is not modelled by tracevm" in captured.err
+    assert "call 387: warning: glBlendFuncSeparate is not modelled by tracevm" in captured.err
     assert "unsupported (not modelled by tracevm)" in captured.out
-    assert "// unsupported: glFogfv(GL_FOG_COLOR" in out.read_text()
+    assert "// unsupported: glBlendFuncSeparate(" in out.read_text()
     out.unlink()
     assert main(["import", str(fog), "-o", str(out), "--strict"]) == 1
     assert "(--strict)" in capsys.readouterr().err and not out.exists()
