@@ -621,6 +621,11 @@ _fn("glTexParameterf", _p("target", _E), _p("pname", _E), _p("param", _TEXPARAM_
 _fn("glTexParameteriv", _p("target", _E), _p("pname", _E), _p("params", _IV))
 _fn("glTexParameterfv", _p("target", _E), _p("pname", _E), _p("params", _FV))
 # internalformat is GLint in GL 1.x (1..4 or an enum): Enum accepts plain numbers
+_fn("glCopyTexImage2D", _p("target", _E), _p("level", _I), _p("internalformat", _E),
+    _p("x", _I), _p("y", _I), _p("width", _I), _p("height", _I), _p("border", _I),
+    doc="the texture image from the colour buffer's window rectangle (GL 1.5 §3.8.2)")
+_fn("glCopyTexSubImage2D", _p("target", _E), _p("level", _I), _p("xoffset", _I),
+    _p("yoffset", _I), _p("x", _I), _p("y", _I), _p("width", _I), _p("height", _I))
 _fn("glTexImage1D", _p("target", _E), _p("level", _I), _p("internalformat", _E),
     _p("width", _I), _p("border", _I), _p("format", _E), _p("type", _E),
     _p("pixels", Any_()), doc="a row of texels; s only (GL 1.5 §3.8.1)")

@@ -224,6 +224,67 @@ class TextureState:
                 del levels[k]
         obj._cache = None
 
+    # ------------------------------------------------------------ copies from the framebuffer
+
+    def _framebuffer_rgba(self, x, y, w, h) -> np.ndarray:
+        """The colour buffer's window rectangle (x, y from the bottom left) as (4, 1, h, w)
+        floats, row 0 the rectangle's bottom row (a texture's t = 0); pixels outside the
+        window read 0 (GL 1.5 §3.8.2 leaves them undefined)."""
+        img = self.backend.read()                       # (H, W, 4) uint8, top row first
+        H, W = img.shape[:2]
+        out = np.zeros((4, 1, h, w), np.float32)
+        rows = np.arange(y, y + h)                      # window rows, bottom first
+        cols = np.arange(x, x + w)
+        ok_r = (rows >= 0) & (rows < H)
+        ok_c = (cols >= 0) & (cols < W)
+        if ok_r.any() and ok_c.any():
+            sub = img[(H - 1 - rows[ok_r])[:, None], cols[ok_c][None, :]]   # (hr, wc, 4)
+            block = np.moveaxis(sub.astype(np.float32) / np.float32(255.0), -1, 0)
+            out[:, 0][np.ix_(range(4), np.flatnonzero(ok_r), np.flatnonzero(ok_c))] = block
+        return out
+
+    def glCopyTexImage2D(self, target, level, internalformat, x, y, width, height, border):
+        t = self._enum(target, "texture target", {"GL_TEXTURE_2D", *CUBE_FACES})
+        level = self.int_(level, "level")
+        ifmt = self.int_(internalformat, "internalformat")
+        base = spec.INTERNAL_FORMATS.get(ifmt)
+        if base is None or base == "dudv":
+            raise _invalid_enum("internal format for glCopyTexImage2D", ifmt)
+        w, h = self.int_(width), self.int_(height)
+        if self.int_(border) != 0:
+            raise GLError("GL_INVALID_VALUE", "texture borders are not supported (border must be 0)")
+        if level < 0 or w < 0 or h < 0 or (w & (w - 1)) or (h & (h - 1)):
+            raise GLError("GL_INVALID_VALUE", "level must not be negative and the sizes powers of two")
+        if t in CUBE_FACES and w != h:
+            raise GLError("GL_INVALID_VALUE", "cube-map faces must be square (GL 1.5 §3.8.1)")
+        rgba = self._framebuffer_rgba(self.int_(x), self.int_(y), w, h)
+        entry = (_store_precision(rgba, base, N(ifmt)), base, N(ifmt) or str(ifmt))
+        if t in CUBE_FACES:
+            obj = self._texture_for(self.units[self.active], "GL_TEXTURE_CUBE_MAP")
+            obj.target = obj.target or "GL_TEXTURE_CUBE_MAP"
+            obj.faces.setdefault(CUBE_FACES.index(t), {})[level] = entry
+        else:
+            obj = self._texture_for(self.units[self.active], t)
+            obj.target = obj.target or t
+            obj.levels[level] = entry
+        obj._cache = None
+
+    def glCopyTexSubImage2D(self, target, level, xoffset, yoffset, x, y, width, height):
+        t = self._enum(target, "texture target", {"GL_TEXTURE_2D"})
+        obj = self._texture_for(self.units[self.active], t)
+        level = self.int_(level)
+        if level not in obj.levels:
+            raise GLError("GL_INVALID_OPERATION", f"level {level} has no image to update")
+        rgba, base, fname = obj.levels[level]
+        xo, yo, w, h = self.int_(xoffset), self.int_(yoffset), self.int_(width), self.int_(height)
+        if xo < 0 or yo < 0 or xo + w > rgba.shape[3] or yo + h > rgba.shape[2]:
+            raise GLError("GL_INVALID_VALUE", "the sub-image lies outside the texture")
+        sub = self._framebuffer_rgba(self.int_(x), self.int_(y), w, h)
+        rgba = rgba.copy()
+        rgba[:, :, yo:yo + h, xo:xo + w] = _store_precision(sub, base, fname)
+        obj.levels[level] = (rgba, base, fname)
+        obj._cache = None
+
     def glTexImage1D(self, target, level, internalformat, width, border, fmt, type_, pixels):
         self._tex_image({"GL_TEXTURE_1D"}, 1, target, level, internalformat, width, 1, 1,
                         border, fmt, type_, pixels)
