@@ -49,3 +49,43 @@ def test_copy_errors():
                           "glCopyTexSubImage2D(GL_TEXTURE_2D, 2, 0, 0, 0, 0, 1, 1);\n", "<ce>"))
     msgs = [w.message for w in res.warnings]
     assert any("GL_INVALID_VALUE" in m for m in msgs) and any("GL_INVALID_OPERATION" in m for m in msgs)
+
+
+class _Keep:
+    """Observer keeping the interpreter-visible arrays a call wrote (the last call's args)."""
+
+    def __init__(self):
+        self.args = {}
+
+    def on_call(self, call_no, name, args, span, device):
+        if name == "glReadPixels":
+            from tracevm.interp.values import deref
+            self.args[call_no] = [list(deref(args[-1]).items)]
+
+
+def test_read_pixels_into_an_array_and_back_as_a_texture():
+    src = HEAD + """
+GLubyte px[256];
+glReadPixels(0, 0, 8, 8, GL_RGBA, GL_UNSIGNED_BYTE, px);
+float lum[4];
+glReadPixels(3, 3, 2, 2, GL_LUMINANCE, GL_FLOAT, lum);
+glTexImage2D(GL_TEXTURE_2D, 0, GL_RGBA8, 8, 8, 0, GL_RGBA, GL_UNSIGNED_BYTE, px);
+""" + SHOW
+    obs = _Keep()
+    res = tv.run(tv.loads(src, "<rp>"), observer=obs)
+    assert not res.warnings
+    rgba, lum = [v[0] for v in obs.args.values()]
+    # bottom row first: pixel (0, 0) is red, pixel (7, 7) (the last) blue
+    assert rgba[:4] == [255, 0, 0, 255] and rgba[-4:] == [0, 0, 255, 255]
+    # window (3, 3) red, (4, 3) black, (3, 4) black, (4, 4) blue: L = R + G + B
+    assert lum == [1.0, 0.0, 0.0, 1.0]
+    # the readback uploaded as a texture draws like the copy does
+    img = res.image
+    assert tuple(img[6, 6][:3]) == (255, 0, 0) and tuple(img[1, 1][:3]) == (0, 0, 255)
+
+
+def test_read_pixels_needs_room():
+    src = HEAD + "GLubyte px[10];\nglReadPixels(0, 0, 8, 8, GL_RGBA, GL_UNSIGNED_BYTE, px);\n"
+    import pytest
+    with pytest.raises(tv.TraceError, match="writes 256 values; the array holds 10"):
+        tv.run(tv.loads(src, "<rp2>"))

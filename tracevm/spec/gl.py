@@ -621,6 +621,10 @@ _fn("glTexParameterf", _p("target", _E), _p("pname", _E), _p("param", _TEXPARAM_
 _fn("glTexParameteriv", _p("target", _E), _p("pname", _E), _p("params", _IV))
 _fn("glTexParameterfv", _p("target", _E), _p("pname", _E), _p("params", _FV))
 # internalformat is GLint in GL 1.x (1..4 or an enum): Enum accepts plain numbers
+_fn("glReadPixels", _p("x", _I), _p("y", _I), _p("width", _I), _p("height", _I),
+    _p("format", _E), _p("type", _E), _p("pixels", Ref(Any_())),
+    doc="the colour buffer's window rectangle into an array, bottom row first, one number "
+        "per component (GL 1.5 §4.3.2)")
 _fn("glCopyTexImage2D", _p("target", _E), _p("level", _I), _p("internalformat", _E),
     _p("x", _I), _p("y", _I), _p("width", _I), _p("height", _I), _p("border", _I),
     doc="the texture image from the colour buffer's window rectangle (GL 1.5 §3.8.2)")

@@ -243,6 +243,38 @@ class TextureState:
             out[:, 0][np.ix_(range(4), np.flatnonzero(ok_r), np.flatnonzero(ok_c))] = block
         return out
 
+    def glReadPixels(self, x, y, width, height, fmt, type_, pixels):
+        """Into an array of at least width * height * components numbers: bytes for
+        GL_UNSIGNED_BYTE, [0, 1] floats for GL_FLOAT. GL_LUMINANCE is R + G + B clamped
+        (GL 1.5 §4.3.2, the conversion to L); rows bottom first, no row padding (a trace
+        array holds one number per component)."""
+        f = self._enum(fmt, "pixel format", {"GL_RGBA", "GL_RGB", "GL_BGRA", "GL_BGR", "GL_ALPHA",
+                                             "GL_LUMINANCE", "GL_LUMINANCE_ALPHA", "GL_RED",
+                                             "GL_GREEN", "GL_BLUE"})
+        t = self._enum(type_, "pixel type", {"GL_UNSIGNED_BYTE", "GL_FLOAT"})
+        w, h = self.int_(width), self.int_(height)
+        if w < 0 or h < 0:
+            raise GLError("GL_INVALID_VALUE", "width and height must not be negative")
+        rgba = self._framebuffer_rgba(self.int_(x), self.int_(y), w, h)[:, 0]   # (4, h, w)
+        r, g, b, a = rgba
+        lum = np.minimum(r + g + b, 1.0)
+        comps = {"GL_RGBA": (r, g, b, a), "GL_RGB": (r, g, b), "GL_BGRA": (b, g, r, a),
+                 "GL_BGR": (b, g, r), "GL_ALPHA": (a,), "GL_LUMINANCE": (lum,),
+                 "GL_LUMINANCE_ALPHA": (lum, a), "GL_RED": (r,), "GL_GREEN": (g,),
+                 "GL_BLUE": (b,)}[f]
+        data = np.stack(comps, axis=-1).reshape(-1)                 # row by row, bottom first
+        if t == "GL_UNSIGNED_BYTE":
+            vals = [int(v) for v in np.rint(data * 255.0)]
+        else:
+            vals = [float(v) for v in data]
+        arr = deref(pixels)
+        if not isinstance(arr, ArrayValue):
+            raise self.fail("glReadPixels needs an array to write into")
+        if len(arr) < len(vals):
+            raise self.fail(f"glReadPixels writes {len(vals)} values; the array holds {len(arr)}")
+        for i, v in enumerate(vals):
+            arr.set(i, v)
+
     def glCopyTexImage2D(self, target, level, internalformat, x, y, width, height, border):
         t = self._enum(target, "texture target", {"GL_TEXTURE_2D", *CUBE_FACES})
         level = self.int_(level, "level")
