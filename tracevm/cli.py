@@ -11,9 +11,20 @@ import sys
 from pathlib import Path
 from typing import Optional
 
-from . import api
 from .errors import Diagnostic, TraceError
-from .interp.interpreter import Limits
+from .interp.limits import Limits
+
+
+class _LazyApi:
+    """``tracevm.api``, imported when a command first needs it (``--help`` and
+    ``--version`` do not: start-up time)."""
+
+    def __getattr__(self, name):
+        from . import api as real
+        return getattr(real, name)
+
+
+api = _LazyApi()
 
 
 class _Parser(argparse.ArgumentParser):
@@ -276,7 +287,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_tool(sub, "diff-state", "diff_state", "statedump", "compare two traces' states at matching draws")
     _add_tool(sub, "probe", "probe", "probe", "pixel history: every fragment that touched a pixel")
     _add_tool(sub, "explain", "explain", "explain", "the combiner program at a draw as equations and a picture")
-    _add_tool(sub, "test", "test", "golden", "run traces against their golden expectations")
+    _add_tool(sub, "test", "test", "testrun", "run traces against their golden expectations")
     _add_tool(sub, "compare", "compare", "compare", "render with two backends and compare")
     _add_tool(sub, "serve", "serve", "serve", "the browser workbench over a folder of traces")
     return p
@@ -305,11 +316,13 @@ def _add_tool(sub, command: str, name: str, module: str, help_: str) -> None:
     sp.set_defaults(func=handler)
 
 
-def _command_of(argv: list) -> Optional[str]:
+def _command_of(argv: list) -> str:
+    """The subcommand word of ``argv``; "" when there is none (``--help``, ``--version``):
+    then no tool module needs loading either."""
     for a in argv:
         if not a.startswith("-"):
             return a
-    return None
+    return ""
 
 
 def main(argv: Optional[list] = None) -> int:

@@ -15,6 +15,7 @@ from typing import Optional
 import numpy as np
 
 from ..combiner.program import Source
+from ..texture.sample_memo import SampleMemo
 from . import assemble, clip as clipmod, fog as fogmod, offset as offsetmod, raster
 from .fragments import FragmentInputs
 from .output import merge_layer, quantize8
@@ -30,13 +31,100 @@ def _zeros4(n: int) -> np.ndarray:
     """A read-only (4, n) float32 zero plane: a view of a cached, grown-on-demand buffer
     (``np.broadcast_to`` costs ~20 us per call, more than many stages cost per band)."""
     global _ZERO4
-    if _ZERO4.shape[1] < n:
-        _ZERO4 = np.zeros((4, max(n, 2 * _ZERO4.shape[1])), np.float32)
-        _ZERO4.flags.writeable = False
-    return _ZERO4[:, :n]
+    z = _ZERO4  # one read of the global: band threads may grow it concurrently
+    if z.shape[1] < n:
+        z = np.zeros((4, max(n, 2 * z.shape[1])), np.float32)
+        z.flags.writeable = False
+        _ZERO4 = z
+    return z[:, :n]
 
 
-def _evaluate(program, units, frags, api, precision, probe):
+#: Texture lookups over the fragments of :data:`_COVERAGE`, for the passes that reuse it.
+_SAMPLES = SampleMemo()
+#: The coverage of the last triangle batch: ((i0, j0, i1, j1, edge), (band height,
+#: target height), bands). See :func:`_coverage`.
+_COVERAGE = None
+#: Coverage is kept for reuse only up to this many candidate pixels (bounding-box area
+#: summed over the batch's triangles and bands): 3 int64 per fragment, ~48 MB at most.
+COVERAGE_KEEP_MAX = 2_000_000
+
+
+def _coverage(tris, bh: int, height: int) -> tuple:
+    """The fragments of a set-up triangle batch, band by band: ``([(y0, y1, chunks)],
+    reused)`` with ``chunks`` the ``(t, i, j)`` batches of :func:`raster.band_chunks` and
+    ``reused`` True when they are the previous batch's.
+
+    Multi-pass techniques redraw the same geometry once per pass (dot3_multilight: a pass
+    per light). Which pixels a triangle covers is a pure function of its snapped edges
+    and bounding box (and the band layout), so when a batch's ``i0, j0, i1, j1, edge``
+    are equal, value for value, to the previous batch's, the previous enumeration is
+    returned as it was -- bit-identical by construction (the arrays are read-only, so no
+    later stage can have changed them). Attributes are still interpolated per pass: the
+    planes differ (each light's colours). Texture lookups of a reused batch go through
+    :data:`_SAMPLES` (texture/sample_memo.py), emptied whenever the geometry changes."""
+    global _COVERAGE
+    geo = (tris.i0, tris.j0, tris.i1, tris.j1, tris.edge)
+    memo = _COVERAGE  # one read: another thread may replace it
+    if memo is not None and memo[1] == (bh, height) and all(
+            a.shape == b.shape and np.array_equal(a, b) for a, b in zip(memo[0], geo)):
+        return memo[2], True
+    band, item = raster.bin_bands(tris, bh)
+    if band.size == 0:
+        return [], False
+    ub, starts = np.unique(band, return_index=True)
+    ends = np.append(starts[1:], band.size)
+    bands = []
+    for b, s, e in zip(ub.tolist(), starts.tolist(), ends.tolist()):
+        y0 = b * bh
+        bands.append((y0, min(y0 + bh, height), item[s:e]))
+    rows = np.minimum(tris.j1, height - 1) - tris.j0 + 1
+    area = int(np.sum(rows * (tris.i1 - tris.i0 + 1)))
+    if area > COVERAGE_KEEP_MAX:
+        # too large to keep: enumerate lazily, band by band, as the draw consumes it
+        return [(y0, y1, raster.band_chunks(tris, items, y0, y1)) for y0, y1, items in bands], False
+    out = []
+    for y0, y1, items in bands:
+        chunks = []
+        for c in raster.band_chunks(tris, items, y0, y1):
+            for a in c:
+                a.flags.writeable = False
+            chunks.append(c)
+        out.append((y0, y1, chunks))
+    _COVERAGE = (geo, (bh, height), out)
+    _SAMPLES.clear()   # lookups of other fragments can never be reused again
+    return out, False
+
+
+_POOL = None
+
+
+def _band_pool():
+    """The thread pool for the bands of one triangle batch, or None (the default).
+
+    An experiment kept behind ``TRACEVM_BAND_THREADS=N`` (N >= 2): bench/README.md has
+    the figure it gave at 1024x1024 on 2 cores, below the 1.3x that would make it the
+    default. Output is bit-identical either way (each band owns its rows)."""
+    global _POOL
+    n = _band_threads()
+    if n < 2:
+        return None
+    if _POOL is None or _POOL._max_workers != n:
+        from concurrent.futures import ThreadPoolExecutor
+
+        _POOL = ThreadPoolExecutor(max_workers=n, thread_name_prefix="tracevm-band")
+    return _POOL
+
+
+def _band_threads() -> int:
+    import os
+
+    try:
+        return int(os.environ.get("TRACEVM_BAND_THREADS", "0") or 0)
+    except ValueError:
+        return 0
+
+
+def _evaluate(program, units, frags, api, precision, probe, memo=None):
     """The combiner (texturing included); the empty program is PRIMARY (+ SECONDARY).
     ``frags``' colours come from :meth:`_Draw.colors_and_coords`, clamped to [0, 1]."""
     if not program.stages:
@@ -47,7 +135,7 @@ def _evaluate(program, units, frags, api, precision, probe):
         return out
     from ..combiner.evaluate import evaluate
     return evaluate(program, units, frags, api=api, precision=precision, probe=probe,
-                    colors_clamped=True)
+                    colors_clamped=True, memo=memo)
 
 
 @dataclass
@@ -188,8 +276,9 @@ class _Draw:
                 derivs[u] = d
         return primary, secondary, coords, derivs
 
-    def shade_merge(self, frags: FragmentInputs, z, invw, prim_id, y0, y1):
-        """Combiner + output merger for a batch whose pixels lie in rows [y0, y1)."""
+    def shade_merge(self, frags: FragmentInputs, z, invw, prim_id, y0, y1, memo=None):
+        """Combiner + output merger for a batch whose pixels lie in rows [y0, y1).
+        ``memo``: texture lookups of earlier passes over the same fragments."""
         fb = self.fb
         call = self.call
         probe = self.probe
@@ -200,7 +289,10 @@ class _Draw:
         stash = {}
         if probe is not None and y0 <= probe.y < y1:
             pf = np.flatnonzero((i == probe.x) & (j == probe.y)).tolist()
-        rgba = _evaluate(call.program, call.units, frags, self.api, self.precision, None)
+        # (memo only when there is one: _evaluate's six-argument form stays the hook the
+        # raster tests replace)
+        kw = {"memo": memo} if memo is not None and probe is None else {}
+        rgba = _evaluate(call.program, call.units, frags, self.api, self.precision, None, **kw)
         for f in pf:
             saved = probe.events
             probe.events = []
@@ -442,16 +534,14 @@ class _Draw:
         if persp and gcols:
             gcols = [wcol] + gcols
         gidx = {c: k for k, c in enumerate(gcols)}
-        bh = raster.band_height(fb.width)
-        band, item = raster.bin_bands(tris, bh)
-        if band.size == 0:
+        work, reused = _coverage(tris, raster.band_height(fb.width), fb.height)
+        if not work:
             return
-        ub, starts = np.unique(band, return_index=True)
-        ends = np.append(starts[1:], band.size)
-        for b, s, e in zip(ub.tolist(), starts.tolist(), ends.tolist()):
-            y0 = b * bh
-            y1 = min(y0 + bh, fb.height)
-            for t, i, j in raster.band_chunks(tris, item[s:e], y0, y1):
+        # the same fragments as the previous batch: its texture lookups may be reused
+        memo = _SAMPLES if reused and self.probe is None else None
+
+        def one_band(y0, y1, chunks):
+            for t, i, j in chunks:
                 n = t.size
                 Vp, G = raster.interpolate(tris, t, i, j, gcols)
                 z = zconst if drop_z else Vp[0]
@@ -506,7 +596,17 @@ class _Draw:
                                        fog=None if lay.fog is None else val(lay.fog))
                 # primitive ids are read only by the probe
                 pid = tris.src[t] if self.probe is not None else None
-                self.shade_merge(frags, z, w, pid, y0, y1)
+                self.shade_merge(frags, z, w, pid, y0, y1, memo)
+
+        pool = _band_pool() if self.probe is None and len(work) > 1 else None
+        if pool is None:
+            for w in work:
+                one_band(*w)
+        else:
+            # Bands cover disjoint rows, so they merge into disjoint parts of the
+            # framebuffer and may run at once (numpy releases the GIL in large kernels).
+            for f in [pool.submit(one_band, *w) for w in work]:
+                f.result()
 
     # -- lines and points -----------------------------------------------------------------
     def segments(self, xs, ys, zs, invw, attr, prim_id):

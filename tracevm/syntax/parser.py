@@ -28,6 +28,7 @@ from lark.lark import PostLex
 
 from . import ast, numlist
 from ..errors import Span, TraceError, error
+from .. import inputs
 from .preprocess import (DEFINE_END, INCLUDE, IncludeContext, Source, directive_stage,
                          load_bytes, open_include, prepare_text)
 
@@ -513,8 +514,20 @@ def _int_in_range(value: int, text: str, span: Span) -> int:
     return value
 
 
+# The two commonest forms, decided by one expression each before the general rules below
+# (the same values: a plain decimal float is float(text), a plain decimal integer int(text)).
+_PLAIN_FLOAT = re.compile(r"(?:[0-9]+\.[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?\Z")
+_PLAIN_INT = re.compile(r"(?:[1-9][0-9]{0,17}|0)\Z")
+
+
 def parse_number(text: str, span: Span) -> Union[int, float]:
     """The value of a C number literal (C11 6.4.4.1 integers, 6.4.4.2 floats)."""
+    if _PLAIN_INT.match(text):
+        return int(text)
+    if _PLAIN_FLOAT.match(text):
+        value = float(text)
+        if not math.isinf(value):
+            return value
     m = _HEX_INT.match(text)
     if m:
         if not _INT_SUFFIX.match(m.group(2)):
@@ -1042,8 +1055,8 @@ def read_source(path: str | Path, max_size: Optional[int] = None) -> Source:
                         f"{max_size / 2**20:,.0f} MiB a run reads (its text is held while it "
                         f"runs); raise the limit with --max-trace-size")
     try:
-        data = p.read_bytes()
-        resolved = p.resolve()
+        data = inputs.read_bytes(p)
+        resolved = inputs.resolve(p)
     except FileNotFoundError:
         raise error(f"cannot open trace file '{name}': no such file") from None
     except IsADirectoryError:
