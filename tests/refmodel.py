@@ -390,3 +390,122 @@ def _needed(func, i, four):
          GL_INTERPOLATE: 3, GL_MODULATE_ADD_ATI: 3, GL_MODULATE_SIGNED_ADD_ATI: 3,
          GL_MODULATE_SUBTRACT_ATI: 3}.get(func, 2)
     return i < n
+
+
+# ----------------------------------------------------------------- fog (GL 1.5 §3.10, DX7)
+
+def fog_factor(mode, c, start, end, density):
+    """The fog factor for the distance-like value c, clamped (scalar, straight from the
+    formulas: linear (e - c)/(e - s), exp e^(-d c), exp2 e^(-(d c)^2))."""
+    import math
+    if mode == "linear":
+        f = (end - c) / (end - start)
+    elif mode == "exp":
+        f = math.exp(-density * c)
+    elif mode == "exp2":
+        f = math.exp(-(density * c) ** 2)
+    else:
+        raise ValueError(mode)
+    return clamp(f)
+
+
+def fog_blend(rgba, f, color):
+    """C' = f C + (1 - f) C_fog on RGB; alpha unchanged."""
+    r, g, b, a = rgba
+    return (f * r + (1 - f) * color[0], f * g + (1 - f) * color[1],
+            f * b + (1 - f) * color[2], a)
+
+
+# ----------------------------------------------------------------- texgen (GL 1.5 §2.11.4)
+
+def _mat_vec(m, v):
+    return [sum(m[r][c] * v[c] for c in range(len(v))) for r in range(len(m))]
+
+
+def _inv3(m):
+    """Inverse of a 3x3 list matrix by cofactors."""
+    a, b, c = m[0]
+    d, e, f = m[1]
+    g, h, i = m[2]
+    det = a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
+    return [[(e * i - f * h) / det, (c * h - b * i) / det, (b * f - c * e) / det],
+            [(f * g - d * i) / det, (a * i - c * g) / det, (c * d - a * f) / det],
+            [(d * h - e * g) / det, (b * g - a * h) / det, (a * e - b * d) / det]]
+
+
+def texgen_vertex(mode, coord, obj, normal, modelview, plane=None, normalize=False,
+                  local=True):
+    """One generated coordinate (index ``coord`` of s, t, r, q) of one vertex, scalar:
+    ``obj`` (x, y, z, w), ``normal`` (x, y, z), ``modelview`` a 4x4 list (column-vector
+    convention), ``plane`` for the linear modes (the eye plane already p M^-1)."""
+    import math
+    eye = _mat_vec(modelview, list(obj))
+    m3 = [row[:3] for row in modelview[:3]]
+    inv = _inv3(m3)
+    # n' = n M^-1: the row vector n times the inverse
+    ne = [sum(normal[k] * inv[k][c] for k in range(3)) for c in range(3)]
+    if normalize:
+        ln = math.sqrt(sum(x * x for x in ne)) or 1.0
+        ne = [x / ln for x in ne]
+    if mode == "object_linear":
+        return sum(p * o for p, o in zip(plane, obj))
+    if mode == "eye_linear":
+        return sum(p * e for p, e in zip(plane, eye))
+    if local:
+        lu = math.sqrt(sum(x * x for x in eye[:3])) or 1.0
+        u = [x / lu for x in eye[:3]]
+    else:
+        u = [0.0, 0.0, 1.0]
+    nu = sum(a * b for a, b in zip(ne, u))
+    r = [u[k] - 2.0 * ne[k] * nu for k in range(3)]
+    if mode == "sphere_map":
+        m = 2.0 * math.sqrt(r[0] ** 2 + r[1] ** 2 + (r[2] + 1.0) ** 2)
+        return r[coord] / m + 0.5
+    if mode in ("reflection_map", "camera_reflection"):
+        return r[coord] if coord < 3 else 1.0
+    if mode in ("normal_map", "camera_normal"):
+        return ne[coord] if coord < 3 else 1.0
+    if mode == "camera_position":
+        return eye[coord] if coord < 3 else 1.0
+    raise ValueError(mode)
+
+
+# ----------------------------------------------------------------- cube maps (GL 1.5 table 3.19)
+
+def cube_lookup(rx, ry, rz):
+    """(face, s, t) for a direction: the major axis (ties X, then Y, then Z), then the
+    table's s_c, t_c, m_a and s = (s_c/|m_a| + 1)/2, t = (t_c/|m_a| + 1)/2."""
+    ax, ay, az = abs(rx), abs(ry), abs(rz)
+    if ax >= ay and ax >= az:
+        face, sc, tc, ma = (0, -rz, -ry, ax) if rx >= 0 else (1, rz, -ry, ax)
+    elif ay >= az:
+        face, sc, tc, ma = (2, rx, rz, ay) if ry >= 0 else (3, rx, -rz, ay)
+    else:
+        face, sc, tc, ma = (4, rx, -ry, az) if rz >= 0 else (5, -rx, -ry, az)
+    return face, (sc / ma + 1.0) / 2.0, (tc / ma + 1.0) / 2.0
+
+
+# ----------------------------------------------------------------- stencil (GL 1.5 §4.1.5)
+
+def _cmp(func, a, b):
+    return {"never": False, "less": a < b, "lequal": a <= b, "greater": a > b,
+            "gequal": a >= b, "equal": a == b, "notequal": a != b, "always": True}[func]
+
+
+def stencil_op(op, s, ref):
+    return {"keep": s, "zero": 0, "replace": ref, "invert": (~s) & 255,
+            "incr_sat": min(s + 1, 255), "decr_sat": max(s - 1, 0),
+            "incr_wrap": (s + 1) % 256, "decr_wrap": (s - 1) % 256}[op]
+
+
+def stencil_fragment(stored, func, ref, mask, writemask, sfail, zfail, zpass, depth_pass):
+    """One fragment: (new stored value, fragment survives)."""
+    ref = min(max(ref, 0), 255)
+    if not _cmp(func, ref & mask, stored & mask):
+        op, ok = sfail, False
+    elif not depth_pass:
+        op, ok = zfail, False
+    else:
+        op, ok = zpass, True
+    v = stencil_op(op, stored, ref)
+    return (stored & ~writemask & 255) | (v & writemask), ok

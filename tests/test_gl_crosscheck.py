@@ -296,3 +296,172 @@ def test_d3d_scene_lowered_to_gl_combine(gl):
     trace = tv.loads(D3D_SCENE, name="d3d_scene.trace")
     report, code = run_compare(trace, ("numpy", "gl"), TRACE_TOL, gl_driver=DRIVER)
     assert code == 0, format_report(report)
+
+
+# ---------------------------------------------------------------- fixed-function sweeps
+
+import ffp_sweep as ffp
+
+
+def _ffp_cells_agree(img_a, img_b, indices, label, tol):
+    # the cells' interiors: a cell edge on a pixel centre is a coverage tie, which the
+    # D3D -> GL mapping of XYZRHW positions (+0.5) resolves differently from D3D's rule
+    bad = []
+    for i in indices:
+        x, y = (i % ffp.COLS) * ffp.CELL + 1, (i // ffp.COLS) * ffp.CELL + 1
+        a = img_a[y:y + ffp.CELL - 2, x:x + ffp.CELL - 2].reshape(-1, 4).astype(int)
+        b = img_b[y:y + ffp.CELL - 2, x:x + ffp.CELL - 2].reshape(-1, 4).astype(int)
+        assert (a == a[0]).all(), (label, i, "cell not uniform")
+        if np.abs(a - b).max() > tol:
+            bad.append((i, label(i), tuple(a[0]), tuple(b[0])))
+    return bad
+
+
+def test_fog_sweep_gl_numpy_vs_mesa(gl):
+    # every GL fog mode x FRAGMENT_DEPTH / FOG_COORD x start-end-density edges x distances
+    import tracevm.api as tv
+    cells = ffp.gl_fog_cells()
+    trace = tv.loads(ffp.gl_fog_trace(cells), "fog_sweep.trace")
+    a = tv.run(trace).image
+    b = tv.run(trace, backend="gl", gl_driver=DRIVER).image
+    bad = _ffp_cells_agree(a, b, range(len(cells)), lambda i: cells[i], SWEEP_TOL)
+    assert not bad, f"{len(bad)} of {len(cells)} fog setups differ: {bad[:8]}"
+    # the cells really are fogged differently (the sweep is not vacuous)
+    assert len({tuple(a[(i // ffp.COLS) * ffp.CELL, (i % ffp.COLS) * ffp.CELL]) for i in range(len(cells))}) > 60
+
+
+def test_fog_sweep_d3d_lowered_to_gl_fog(gl):
+    # D3D table fog on z and on w and the specular-alpha vertex fog factor, through the
+    # gl backend's lowering onto GL fog coordinates
+    import tracevm.api as tv
+    cells = ffp.d3d_fog_cells()
+    for kind, idx, text in ffp.d3d_fog_traces(cells):
+        trace = tv.loads(text, f"fog_{kind}.trace")
+        a = tv.run(trace).image
+        b = tv.run(trace, backend="gl", gl_driver=DRIVER).image
+        bad = _ffp_cells_agree(a, b, idx, lambda i: cells[i], SWEEP_TOL)
+        assert not bad, f"{kind}: {len(bad)} of {len(idx)} differ: {bad[:8]}"
+        # every cell was drawn (alpha 0xCC) and fog moved most of them off the diffuse colour
+        inside = [a[(i // ffp.COLS) * ffp.CELL + 1, (i % ffp.COLS) * ffp.CELL + 1] for i in idx]
+        assert all(int(p[3]) == 0xCC for p in inside), kind
+        assert sum(tuple(p[:3]) != (0xE6, 0x4D, 0x1A) for p in inside) >= len(idx) // 2, kind
+
+
+def test_texgen_sweep_numpy_vs_mesa(gl):
+    # every GL texgen mode on S x every mode on T, each without Q, with an OBJECT_LINEAR Q
+    # and with an EYE_LINEAR Q (the projective divide), on a perspective quad with fanned
+    # normals; whole-cell images, nearest filtering: a coordinate on a texel boundary at a
+    # near-tie may pick the neighbouring texel, so a small budget of pixels is allowed
+    import tracevm.api as tv
+    cells = ffp.texgen_cells()
+    trace = tv.loads(ffp.texgen_trace(cells), "texgen_sweep.trace")
+    a = tv.run(trace).image
+    b = tv.run(trace, backend="gl", gl_driver=DRIVER).image
+    d = np.abs(a.astype(int) - b.astype(int)).max(axis=2)
+    drawn = a[..., 3] > 0
+    assert drawn.sum() > 0.5 * len(cells) * ffp.TG_CELL ** 2 * 0.3
+    off = int((d > TRACE_TOL).sum())
+    assert off <= max(4, int(0.002 * drawn.sum())), (
+        f"{off} of {int(drawn.sum())} pixels differ by more than {TRACE_TOL} (max {int(d.max())})")
+
+
+def test_cube_map_sweep_faces_and_edges_numpy_vs_mesa(gl):
+    # face selection and face coordinates by table 3.19 on every face, near its edges and
+    # corners on both sides: each cell's texel (face and i, j) must be Mesa's
+    import tracevm.api as tv
+    import refmodel as ref
+    dirs = ffp.cube_directions()
+    trace = tv.loads(ffp.cube_trace(dirs), "cube_sweep.trace")
+    a = tv.run(trace).image
+    b = tv.run(trace, backend="gl", gl_driver=DRIVER).image
+    bad = _ffp_cells_agree(a, b, range(len(dirs)), lambda i: dirs[i], 0)
+    assert not bad, f"{len(bad)} of {len(dirs)} cube lookups differ: {bad[:8]}"
+    # and both are the reference model's texel
+    n = ffp.CUBE_SIZE
+    for i, d in enumerate(dirs):
+        f, s, t = ref.cube_lookup(*d)
+        want = (32 * min(int(s * n), n - 1), 32 * min(int(t * n), n - 1), 40 * f)
+        # the trace's cells count up from the bottom (GL window y); the image is top row first
+        y = a.shape[0] - (i // ffp.COLS) * ffp.CELL - 2
+        x = (i % ffp.COLS) * ffp.CELL + 1
+        assert tuple(int(v) for v in a[y, x, :3]) == want, (d, tuple(a[y, x, :3]), want)
+
+
+def test_stencil_sweep_numpy_vs_mesa_and_the_model(gl):
+    # every stencil function x every operation (in each slot) x depth pass/fail x masks
+    # and write masks: the stencil buffer read back from both, and the scalar model
+    import tracevm.api as tv
+    import refmodel as ref
+    from tracevm.backends.numpy_backend import NumpyBackend
+    cells = ffp.stencil_cells()
+    trace = tv.loads(ffp.stencil_trace(cells), "stencil_sweep.trace")
+    nb = NumpyBackend()
+    a = tv.run(trace, backend=nb).image
+    b = tv.run(trace, backend=gl).image
+    sa, sb = nb.read_stencil(), gl.read_stencil()
+    h = sa.shape[0]
+    bad = []
+    for i, (init, func, r, mask, wm, sf, zf, zp, dp) in enumerate(cells):
+        y = h - (i // ffp.COLS) * ffp.CELL - 2           # cells count up from the bottom
+        x = (i % ffp.COLS) * ffp.CELL + 1
+        want, ok = ref.stencil_fragment(init, func.lower(), r, mask, wm, ffp._GL_TO_OP[sf],
+                                        ffp._GL_TO_OP[zf], ffp._GL_TO_OP[zp], dp)
+        got = (int(sa[y, x]), int(sb[y, x]), int(a[y, x, 0]), int(b[y, x, 0]))
+        if got != (want, want, 255 * ok, 255 * ok):
+            bad.append((cells[i], got, (want, ok)))
+    assert not bad, f"{len(bad)} of {len(cells)} stencil setups differ: {bad[:6]}"
+    assert len(cells) == 128
+
+
+def test_polygon_offset_sweep_numpy_vs_mesa(gl):
+    # factor x units x slope, FILL and LINE: green (offset) wins the depth test exactly
+    # where o = m factor + r units < 0, on both renderers (r = 1 / (2^24 - 1))
+    import tracevm.api as tv
+    cells = ffp.offset_cells()
+    trace = tv.loads(ffp.offset_trace(cells), "offset_sweep.trace")
+    a = tv.run(trace).image
+    b = tv.run(trace, backend=gl).image
+    for i, (f, u, tilt, mode) in enumerate(cells):
+        y, x = (i // 12) * 8, (i % 12) * 8
+        ca, cb = a[y:y + 8, x:x + 8], b[y:y + 8, x:x + 8]
+        # a tilted cell's slope m (~1e-2 per pixel) dwarfs r (6e-8): the factor's sign
+        # decides; with no factor or no tilt, units alone
+        front = f < 0 if f != 0.0 and tilt != 0.0 else u < 0
+        # Units alone on a tilted plane (a few r, ~2e-7) are below softpipe's float32
+        # interpolation error of z across the polygon, so Mesa's result there is noise --
+        # the reason the slope term exists; only the numpy side is checked for those cells
+        mesa = not (f == 0.0 and tilt != 0.0)
+        if mode == "FILL":
+            ga, gb = ca[1:7, 1:7, 1], cb[1:7, 1:7, 1]
+            assert (ga == 255 * front).all(), (cells[i], ga)
+            assert not mesa or (gb == 255 * front).all(), (cells[i], gb)
+        else:
+            # line pixels: green where the offset wins, else the red fill; the two line
+            # rasterizers may differ by a pixel (GL 1.5 §3.4.1), the depth result may not
+            green_a = int((ca[..., 1] == 255).sum())
+            green_b = int((cb[..., 1] == 255).sum())
+            if not mesa:
+                continue    # a line's z and the fill's z at a pixel differ by rounding too
+            assert (green_a > 0) == front, (cells[i], green_a)
+            assert (green_b > 0) == front, (cells[i], green_b)
+
+
+def test_logic_op_sweep_numpy_vs_mesa_and_table_4_5(gl):
+    import tracevm.api as tv
+    table = {"CLEAR": lambda s, d: 0, "AND": lambda s, d: s & d, "AND_REVERSE": lambda s, d: s & ~d,
+             "COPY": lambda s, d: s, "AND_INVERTED": lambda s, d: ~s & d, "NOOP": lambda s, d: d,
+             "XOR": lambda s, d: s ^ d, "OR": lambda s, d: s | d, "NOR": lambda s, d: ~(s | d),
+             "EQUIV": lambda s, d: ~(s ^ d), "INVERT": lambda s, d: ~d,
+             "OR_REVERSE": lambda s, d: s | ~d, "COPY_INVERTED": lambda s, d: ~s,
+             "OR_INVERTED": lambda s, d: ~s | d, "NAND": lambda s, d: ~(s & d),
+             "SET": lambda s, d: 255}
+    cells = ffp.logic_cells()
+    trace = tv.loads(ffp.logic_trace(cells), "logic_sweep.trace")
+    a = tv.run(trace).image
+    b = tv.run(trace, backend=gl).image
+    h = a.shape[0]
+    for i, (op, src, dst) in enumerate(cells):
+        y, x = h - (i // ffp.COLS) * ffp.CELL - 2, (i % ffp.COLS) * ffp.CELL + 1
+        want = tuple(table[op](s, d) & 255 for s, d in zip(src, dst))
+        assert tuple(int(v) for v in a[y, x]) == want, (op, src, dst, tuple(a[y, x]))
+        assert tuple(int(v) for v in b[y, x]) == want, (op, src, dst, tuple(b[y, x]))

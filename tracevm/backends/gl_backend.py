@@ -224,8 +224,10 @@ class GLBackend(Backend):
         GL.glRenderbufferStorage(GL.GL_RENDERBUFFER, GL.GL_RGBA8, width, height)
         GL.glFramebufferRenderbuffer(GL.GL_FRAMEBUFFER, GL.GL_COLOR_ATTACHMENT0, GL.GL_RENDERBUFFER, self._color_rb)
         GL.glBindRenderbuffer(GL.GL_RENDERBUFFER, self._depth_rb)
-        GL.glRenderbufferStorage(GL.GL_RENDERBUFFER, GL.GL_DEPTH_COMPONENT24, width, height)
-        GL.glFramebufferRenderbuffer(GL.GL_FRAMEBUFFER, GL.GL_DEPTH_ATTACHMENT, GL.GL_RENDERBUFFER, self._depth_rb)
+        # 24-bit depth and the 8-bit stencil buffer the pipeline models (pipeline/stencil.py)
+        GL.glRenderbufferStorage(GL.GL_RENDERBUFFER, GL.GL_DEPTH24_STENCIL8, width, height)
+        GL.glFramebufferRenderbuffer(GL.GL_FRAMEBUFFER, GL.GL_DEPTH_STENCIL_ATTACHMENT,
+                                     GL.GL_RENDERBUFFER, self._depth_rb)
         status = GL.glCheckFramebufferStatus(GL.GL_FRAMEBUFFER)
         if status != GL.GL_FRAMEBUFFER_COMPLETE:
             self._fail(f"framebuffer incomplete (0x{int(status):04X}) at {width}x{height}")
@@ -233,7 +235,7 @@ class GLBackend(Backend):
         GL.glReadBuffer(GL.GL_COLOR_ATTACHMENT0)
         self.width, self.height = width, height
         self._flipped = False
-        self.clear((0.0, 0.0, 0.0, 0.0), 1.0)
+        self.clear((0.0, 0.0, 0.0, 0.0), 1.0, stencil=0)
         self._check("resize")
 
     def _ensure_target(self):
@@ -241,10 +243,14 @@ class GLBackend(Backend):
         if self._fbo is None:
             self.resize(256, 256)   # contract §1 default size
 
-    def clear(self, color, depth, rect=None) -> None:
+    def clear(self, color, depth, rect=None, stencil=None, stencil_mask=0xFF) -> None:
         self._ensure_target()
         GL = self.GL
         bits = 0
+        if stencil is not None:
+            GL.glStencilMask(int(stencil_mask) & 0xFF)
+            GL.glClearStencil(int(stencil) & 0xFF)
+            bits |= GL.GL_STENCIL_BUFFER_BIT
         if color is not None:
             GL.glColorMask(True, True, True, True)
             GL.glClearColor(*[float(c) for c in color])
@@ -279,6 +285,18 @@ class GLBackend(Backend):
             return img.copy()
         return img[::-1].copy()   # GL rows are bottom first; frames are top row first
 
+    def read_stencil(self) -> np.ndarray:
+        """The stencil buffer as (height, width) uint8, top row first."""
+        self._ensure_target()
+        GL = self.GL
+        GL.glFinish()
+        GL.glPixelStorei(GL.GL_PACK_ALIGNMENT, 1)
+        data = GL.glReadPixels(0, 0, self.width, self.height, GL.GL_STENCIL_INDEX,
+                               GL.GL_UNSIGNED_BYTE)
+        img = np.frombuffer(data, np.uint8).reshape(self.height, self.width)
+        self._check("read stencil")
+        return img.copy() if self._flipped else img[::-1].copy()
+
     def _orient(self, flipped: bool) -> None:
         """Make memory row 0 the screen's top (``flipped``) or bottom, flipping the current
         colour and depth contents if the orientation changes."""
@@ -293,15 +311,18 @@ class GLBackend(Backend):
         GL.glRenderbufferStorage(GL.GL_RENDERBUFFER, GL.GL_RGBA8, w, h)
         GL.glFramebufferRenderbuffer(GL.GL_FRAMEBUFFER, GL.GL_COLOR_ATTACHMENT0, GL.GL_RENDERBUFFER, crb)
         GL.glBindRenderbuffer(GL.GL_RENDERBUFFER, drb)
-        GL.glRenderbufferStorage(GL.GL_RENDERBUFFER, GL.GL_DEPTH_COMPONENT24, w, h)
-        GL.glFramebufferRenderbuffer(GL.GL_FRAMEBUFFER, GL.GL_DEPTH_ATTACHMENT, GL.GL_RENDERBUFFER, drb)
+        GL.glRenderbufferStorage(GL.GL_RENDERBUFFER, GL.GL_DEPTH24_STENCIL8, w, h)
+        GL.glFramebufferRenderbuffer(GL.GL_FRAMEBUFFER, GL.GL_DEPTH_STENCIL_ATTACHMENT,
+                                     GL.GL_RENDERBUFFER, drb)
         GL.glBindFramebuffer(GL.GL_READ_FRAMEBUFFER, self._fbo)
         GL.glBindFramebuffer(GL.GL_DRAW_FRAMEBUFFER, fbo)
         GL.glDisable(GL.GL_SCISSOR_TEST)
         GL.glColorMask(True, True, True, True)
         GL.glDepthMask(True)
+        GL.glStencilMask(0xFF)
         GL.glBlitFramebuffer(0, 0, w, h, 0, h, w, 0,
-                             GL.GL_COLOR_BUFFER_BIT | GL.GL_DEPTH_BUFFER_BIT, GL.GL_NEAREST)
+                             GL.GL_COLOR_BUFFER_BIT | GL.GL_DEPTH_BUFFER_BIT | GL.GL_STENCIL_BUFFER_BIT,
+                             GL.GL_NEAREST)
         GL.glBindFramebuffer(GL.GL_FRAMEBUFFER, fbo)
         GL.glDeleteFramebuffers(1, [self._fbo])
         GL.glDeleteRenderbuffers(2, [self._color_rb, self._depth_rb])
@@ -356,6 +377,8 @@ class GLBackend(Backend):
         self._raster(call)
         self._lighting(call)
         self._arrays(call)
+        self._fog(call)
+        self._texgen(call)
         self._check("draw state", call)
         mode = self._e(_PRIMS[call.primitive])
         if call.indices is None:
@@ -467,8 +490,32 @@ class GLBackend(Backend):
         else:
             GL.glDisable(GL.GL_BLEND)
         GL.glColorMask(*[bool(m) for m in r.color_mask])
+        # depth offset: the same o = m factor + r units; Mesa's r for a 24-bit depth buffer
+        # is tracevm's (pipeline/offset.py)
+        for cap, on in ((GL.GL_POLYGON_OFFSET_FILL, getattr(r, "offset_fill", False)),
+                        (GL.GL_POLYGON_OFFSET_LINE, getattr(r, "offset_line", False)),
+                        (GL.GL_POLYGON_OFFSET_POINT, getattr(r, "offset_point", False))):
+            (GL.glEnable if on else GL.glDisable)(cap)
+        GL.glPolygonOffset(float(getattr(r, "offset_factor", 0.0)), float(getattr(r, "offset_units", 0.0)))
+        if getattr(r, "stencil_test", False):
+            ops = {"keep": GL.GL_KEEP, "zero": GL.GL_ZERO, "replace": GL.GL_REPLACE,
+                   "incr_sat": GL.GL_INCR, "decr_sat": GL.GL_DECR, "invert": GL.GL_INVERT,
+                   "incr_wrap": GL.GL_INCR_WRAP, "decr_wrap": GL.GL_DECR_WRAP}
+            GL.glEnable(GL.GL_STENCIL_TEST)
+            GL.glStencilFunc(self._e(_FUNCS[r.stencil_func]), int(r.stencil_ref) & 0xFF,
+                             int(r.stencil_mask) & 0xFF)
+            GL.glStencilOp(ops[r.stencil_fail], ops[r.stencil_zfail], ops[r.stencil_zpass])
+            GL.glStencilMask(int(r.stencil_write_mask) & 0xFF)
+        else:
+            GL.glDisable(GL.GL_STENCIL_TEST)
         GL.glLineWidth(float(r.line_width))
         GL.glPointSize(float(r.point_size))
+        lop = getattr(r, "logic_op", None)
+        if lop is None:
+            GL.glDisable(GL.GL_COLOR_LOGIC_OP)
+        else:
+            GL.glEnable(GL.GL_COLOR_LOGIC_OP)
+            GL.glLogicOp(getattr(GL, "GL_" + lop.upper()))
         box = getattr(call.vertex_state, "scissor_box", None)
         if box is not None:     # the GL device's scissor box, window coordinates
             bx, by, bw, bh = (int(v) for v in box)
@@ -476,7 +523,6 @@ class GLBackend(Backend):
             GL.glScissor(bx, self.height - (by + bh) if self._flipped else by, bw, bh)
         else:
             GL.glDisable(GL.GL_SCISSOR_TEST)
-        GL.glDisable(GL.GL_FOG)
         color_sum = call.program.specular_add if call.api == "d3d" else bool(
             call.raw_state.get("color_sum", call.program.specular_add))
         if color_sum:
@@ -623,6 +669,10 @@ class GLBackend(Backend):
             if call.api == "d3d":
                 # D3D texture transforms on the CPU; GL then always divides by q, so q = 1
                 # unless D3DTTFF_PROJECTED (VertexState.texture_projected).
+                tg = vs.texgen[k] if k < len(getattr(vs, "texgen", ())) else None
+                if tg is not None:
+                    from ..pipeline.texgen import generate
+                    tc = generate(v, vs, tg, tc)
                 m = vs.texture_matrices[k] if k < len(vs.texture_matrices) else None
                 if m is not None:
                     tc = tc @ np.asarray(m, np.float64).T
@@ -634,6 +684,98 @@ class GLBackend(Backend):
             GL.glEnableClientState(GL.GL_TEXTURE_COORD_ARRAY)
             GL.glTexCoordPointer(4, GL.GL_FLOAT, 0, tc)
         GL.glClientActiveTexture(GL.GL_TEXTURE0)
+
+    # -- texture-coordinate generation
+    def _texgen(self, call: DrawCall) -> None:
+        """GL draws generate on the driver (glTexGen, eye planes given in eye space under an
+        identity modelview, which GL's p M^-1 leaves as they are); D3D's TCI_* modes are
+        generated on the CPU with the texture transforms (_arrays)."""
+        GL = self.GL
+        coords = (GL.GL_S, GL.GL_T, GL.GL_R, GL.GL_Q)
+        caps = (GL.GL_TEXTURE_GEN_S, GL.GL_TEXTURE_GEN_T, GL.GL_TEXTURE_GEN_R, GL.GL_TEXTURE_GEN_Q)
+        modes = {"object_linear": GL.GL_OBJECT_LINEAR, "eye_linear": GL.GL_EYE_LINEAR,
+                 "sphere_map": GL.GL_SPHERE_MAP, "reflection_map": GL.GL_REFLECTION_MAP,
+                 "normal_map": GL.GL_NORMAL_MAP}
+        tgs = getattr(call.vertex_state, "texgen", None) or [None] * 8
+        GL.glMatrixMode(GL.GL_MODELVIEW)
+        GL.glLoadIdentity()
+        for k in range(self.units):
+            GL.glActiveTexture(GL.GL_TEXTURE0 + k)
+            tg = tgs[k] if call.api == "gl" and k < len(tgs) else None
+            for c in range(4):
+                mode = None if tg is None else tg.modes[c]
+                if mode is None:
+                    GL.glDisable(caps[c])
+                    continue
+                GL.glTexGeni(coords[c], GL.GL_TEXTURE_GEN_MODE, modes[mode])
+                plane = [float(v) for v in tg.planes[c]]
+                if mode == "object_linear":
+                    GL.glTexGenfv(coords[c], GL.GL_OBJECT_PLANE, plane)
+                elif mode == "eye_linear":
+                    GL.glTexGenfv(coords[c], GL.GL_EYE_PLANE, plane)
+                GL.glEnable(caps[c])
+        GL.glActiveTexture(GL.GL_TEXTURE0)
+        GL.glLoadMatrixd(np.ascontiguousarray(self._modelview.T).ravel())
+        if any(tg is not None for tg in tgs) and call.api == "gl":
+            # GL_NORMALIZE also decides the normal the generation uses (GL 1.5 §2.11.3)
+            norm = any(tg is not None and tg.normalize for tg in tgs)
+            (GL.glEnable if norm else GL.glDisable)(GL.GL_NORMALIZE)
+
+    # -- fog
+    def _fog(self, call: DrawCall) -> None:
+        """GL fog as the trace set it; D3D fog through GL's fog coordinate: a D3D factor
+        (the specular alpha, or the vertex fog the reference vertex stage computes) becomes
+        the coordinate of a LINEAR fog with start 1 and end 0, so f = c; table fog on w
+        becomes a coordinate of w (perspective-correct interpolation of w gives the true w
+        at every fragment); table fog on z needs a z that is linear on screen, which only an
+        affine projection (w the same at every vertex) gives."""
+        GL = self.GL
+        fog = getattr(call, "fog", None)
+        if fog is None or not fog.enabled:
+            GL.glDisable(GL.GL_FOG)
+            GL.glDisableClientState(GL.GL_FOG_COORD_ARRAY)
+            return
+        from ..pipeline import fog as fogmod
+        from ..pipeline.vertex import clip_positions, vertex_colors
+        modes = {"linear": GL.GL_LINEAR, "exp": GL.GL_EXP, "exp2": GL.GL_EXP2}
+        mode, start, end = modes[fog.mode], float(fog.start), float(fog.end)
+        coord = None
+        v = call.vertices
+        if fog.source == "coord":
+            coord = np.zeros(v.count) if v.fog_coord is None else np.asarray(v.fog_coord, np.float64)
+        elif fog.source in ("specular", "vertex"):
+            _, sec, _, _ = vertex_colors(v, call.vertex_state)
+            sec = np.array(sec, np.float64)
+            coord = fogmod.vertex_values(v, call.vertex_state, fog, sec)
+            mode, start, end = GL.GL_LINEAR, 1.0, 0.0
+        elif fog.source == "w":
+            coord = clip_positions(v, call.vertex_state)[:, 3]
+        elif fog.source == "z":
+            clip = clip_positions(v, call.vertex_state)
+            if not np.all(clip[:, 3] == clip[0, 3]):
+                self._fail("D3D z-based table fog under a perspective projection: GL has no "
+                           "fog coordinate linear in screen space", call)
+            if v.pretransformed:
+                coord = np.asarray(v.position[:, 2], np.float64)
+            else:
+                zmin, zmax = call.vertex_state.viewport[4:6]
+                coord = zmin + (clip[:, 2] / clip[:, 3]) * (zmax - zmin)
+        GL.glEnable(GL.GL_FOG)
+        GL.glFogi(GL.GL_FOG_MODE, mode)
+        GL.glFogf(GL.GL_FOG_START, start)
+        GL.glFogf(GL.GL_FOG_END, end)
+        GL.glFogf(GL.GL_FOG_DENSITY, float(fog.density))
+        GL.glFogfv(GL.GL_FOG_COLOR, [float(c) for c in fog.color] + [0.0])
+        GL.glHint(GL.GL_FOG_HINT, GL.GL_NICEST)
+        if coord is None:
+            GL.glFogi(GL.GL_FOG_COORD_SRC, GL.GL_FRAGMENT_DEPTH)
+            GL.glDisableClientState(GL.GL_FOG_COORD_ARRAY)
+            return
+        arr = np.ascontiguousarray(coord, np.float32)
+        self._keep.append(arr)
+        GL.glFogi(GL.GL_FOG_COORD_SRC, GL.GL_FOG_COORD)
+        GL.glEnableClientState(GL.GL_FOG_COORD_ARRAY)
+        GL.glFogCoordPointer(GL.GL_FLOAT, 0, arr)
 
     @staticmethod
     def _cpu_lit(call: DrawCall) -> bool:
@@ -774,13 +916,17 @@ class GLBackend(Backend):
         for k in range(self.units):
             GL.glActiveTexture(GL.GL_TEXTURE0 + k)
             item = plan.get(k)
+            targets = (GL.GL_TEXTURE_1D, GL.GL_TEXTURE_2D, GL.GL_TEXTURE_3D, GL.GL_TEXTURE_CUBE_MAP)
             if item is None:
-                GL.glDisable(GL.GL_TEXTURE_2D)
-                GL.glDisable(GL.GL_TEXTURE_3D)
+                for tg in targets:
+                    GL.glDisable(tg)
                 continue
             tex, target, tu, env, origin = item
-            gl_target = GL.GL_TEXTURE_3D if target == "3d" else GL.GL_TEXTURE_2D
-            GL.glDisable(GL.GL_TEXTURE_3D if target != "3d" else GL.GL_TEXTURE_2D)
+            gl_target = {"1d": GL.GL_TEXTURE_1D, "3d": GL.GL_TEXTURE_3D, "cube": GL.GL_TEXTURE_CUBE_MAP,
+                         "cube_map": GL.GL_TEXTURE_CUBE_MAP}.get(target, GL.GL_TEXTURE_2D)
+            for tg in targets:
+                if tg != gl_target:
+                    GL.glDisable(tg)
             GL.glEnable(gl_target)
             if tex is None:
                 GL.glBindTexture(GL.GL_TEXTURE_2D, self._dummy)
@@ -875,6 +1021,18 @@ class GLBackend(Backend):
         gl_type = GL.GL_UNSIGNED_SHORT if wide else GL.GL_UNSIGNED_BYTE
         name = int(GL.glGenTextures(1))
         GL.glBindTexture(gl_target, name)
+        if gl_target == GL.GL_TEXTURE_CUBE_MAP:
+            # the six faces in GL's order, which is D3DCUBEMAP_FACE_*'s (texture/cube.py)
+            for f, face in enumerate(tex.faces):
+                for lvl, level in enumerate(face.levels):
+                    plane = np.moveaxis(level[list(chans)], 0, -1)
+                    data = np.ascontiguousarray(_to_shorts(plane) if wide else _to_bytes(plane))
+                    _, d, h, w = level.shape
+                    GL.glTexImage2D(GL.GL_TEXTURE_CUBE_MAP_POSITIVE_X + f, lvl, self._e(internal),
+                                    w, h, 0, self._e(fmt), gl_type, data[0])
+            entry = _TexEntry(tex, name, gl_target)
+            self._remember(tex, entry)
+            return entry
         for lvl, level in enumerate(tex.levels):
             plane = np.moveaxis(level[list(chans)], 0, -1)
             data = np.ascontiguousarray(_to_shorts(plane) if wide else _to_bytes(plane))
@@ -882,6 +1040,9 @@ class GLBackend(Backend):
             if gl_target == GL.GL_TEXTURE_3D:
                 GL.glTexImage3D(gl_target, lvl, self._e(internal), w, h, d, 0, self._e(fmt),
                                 gl_type, data)
+            elif gl_target == GL.GL_TEXTURE_1D:
+                GL.glTexImage1D(gl_target, lvl, self._e(internal), w, 0, self._e(fmt), gl_type,
+                                np.ascontiguousarray(data[0, 0]))
             else:
                 GL.glTexImage2D(gl_target, lvl, self._e(internal), w, h, 0, self._e(fmt),
                                 gl_type, data[0])

@@ -14,8 +14,8 @@ import numpy as np
 
 from ..combiner.lower_d3d import lower_d3d
 from ..interp.values import ArrayValue, Ref, bits_float, deref, float_bits, flatten
-from ..pipeline.drawcall import (D3DLight, D3DMaterial, DrawCall, Lighting, RasterState,
-                                 TextureUnit, Vertices, VertexState)
+from ..pipeline.drawcall import (D3DLight, D3DMaterial, DrawCall, Fog, Lighting, RasterState,
+                                 TexGen, TextureUnit, Vertices, VertexState)
 from ..spec import d3d as spec
 from ..spec import enums
 from ..spec.types import Color, Enum, Flags, FloatBits
@@ -74,6 +74,7 @@ class D3DDevice(Device):
         self.material = D3DMaterial()
         self.viewport = None
         self.in_scene = False
+        self.light_states: dict[int, int] = {}
         # D3D6's legacy texture blending (TEXTUREMAPBLEND): off until a SetRenderState
         # changes the mode, as Wine's ddraw starts a device (see _apply_texturemapblend)
         self.legacy_blend = False
@@ -176,11 +177,66 @@ class D3DDevice(Device):
             if v != old:
                 self.legacy_blend = True
                 self._apply_texturemapblend(v)
+        elif sd.name == "D3DRENDERSTATE_ZENABLE" and v == E("D3DZB_USEW"):
+            self._warn_once("D3DZB_USEW", "tracevm does not model W-buffering (D3DZB_USEW); "
+                                          "the draw uses the z-buffer")
         elif sd.unmodelled and v != sd.default:
             # the spec names the states whose effect tracevm does not model
             self._warn_once(sd.name, f"tracevm does not model {sd.unmodelled}; "
                                      f"{sd.name} = {v} is ignored")
         return self._ok()
+
+    def SetLightState(self, state, value):
+        """DX6 light states: the fog ones, AMBIENT and COLORVERTEX are the DX7 render states
+        of those names (spec.LIGHT_STATES); MATERIAL and COLORMODEL are kept as given."""
+        state = self.int_(state, "state")
+        row = spec.LIGHT_STATES.get(state)
+        if row is None:
+            return self._invalid(f"unknown light state {state}")
+        rs_name, typ = row
+        if rs_name is None:
+            self.light_states[state] = self.int_(value, "value")
+            return self._ok()
+        return self.SetRenderState(E(rs_name), value)
+
+    def GetLightState(self, state, out):
+        state = self.int_(state, "state")
+        row = spec.LIGHT_STATES.get(state)
+        if row is None:
+            return self._invalid(f"unknown light state {state}")
+        if row[0] is None:
+            self.out(out, self.light_states.get(state, 0))
+            return self._ok()
+        return self.GetRenderState(E(row[0]), out)
+
+    def _fog(self, pretransformed: bool, proj: np.ndarray) -> Fog:
+        """The fog of a draw from the render states (DX7 "Fog"; semantics in
+        pipeline/fog.py). FOGTABLEMODE other than NONE selects pixel fog, which takes the
+        eye-relative depth w when the projection's fourth column is not (0, 0, 0, 1) and the
+        window z otherwise (DX7 "Eye-Relative vs. Z-Based Depth": tracevm is a device with
+        D3DPRASTERCAPS_WFOG, as the hardware of the era was). Otherwise vertex fog:
+        FOGVERTEXMODE (DX6: D3DLIGHTSTATE_FOGMODE) computes the factor per vertex of an
+        untransformed vertex from the camera-space z (or, with RANGEFOGENABLE, the distance
+        to the eye); with FOGVERTEXMODE NONE, or an XYZRHW vertex, the factor is the vertex's
+        specular alpha."""
+        rs = self._rs
+        if not rs("D3DRENDERSTATE_FOGENABLE"):
+            return Fog(enabled=False)
+        modes = {"D3DFOG_LINEAR": "linear", "D3DFOG_EXP": "exp", "D3DFOG_EXP2": "exp2"}
+        table = enums.name_of("D3DFOG", rs("D3DRENDERSTATE_FOGTABLEMODE"))
+        vert = enums.name_of("D3DFOG", rs("D3DRENDERSTATE_FOGVERTEXMODE"))
+        if table in modes:
+            affine = bool(np.array_equal(proj[:, 3], [0.0, 0.0, 0.0, 1.0]))
+            mode, source = modes[table], ("z" if affine else "w")
+        elif vert in modes and not pretransformed:
+            mode, source = modes[vert], "vertex"
+        else:
+            mode, source = "linear", "specular"
+        c = d3dcolor(int(rs("D3DRENDERSTATE_FOGCOLOR") or 0))
+        return Fog(enabled=True, mode=mode, start=float(rs("D3DRENDERSTATE_FOGSTART")),
+                   end=float(rs("D3DRENDERSTATE_FOGEND")),
+                   density=float(rs("D3DRENDERSTATE_FOGDENSITY")), color=tuple(c[:3]),
+                   source=source, range=bool(rs("D3DRENDERSTATE_RANGEFOGENABLE")))
 
     def _apply_texturemapblend(self, mode: int) -> None:
         """D3D6's TEXTUREMAPBLEND as stage-0 states, as Wine's ddraw device.c maps each mode
@@ -283,7 +339,10 @@ class D3DDevice(Device):
         flags = self.int_(flags, "flags")
         col = d3dcolor(self.int_(color, "color")) if flags & E("D3DCLEAR_TARGET") else None
         depth = self.num(z, "z") if flags & E("D3DCLEAR_ZBUFFER") else None
-        if col is None and depth is None:
+        # D3DCLEAR_STENCIL writes all 8 bits: Clear ignores STENCILWRITEMASK (Wine's
+        # device_clear sets the full stencil mask for it)
+        sten = (self.int_(stencil, "stencil") & 0xFF) if flags & E("D3DCLEAR_STENCIL") else None
+        if col is None and depth is None and sten is None:
             return self._ok()
         x, y, w, h = self.viewport[:4]
         # IDirect3DDevice7::Clear with no rectangles clears the viewport.
@@ -295,7 +354,10 @@ class D3DDevice(Device):
                 return self._invalid(f"Clear: {count} rectangle(s) need {4 * count} numbers")
             areas = [tuple(vals[4 * i:4 * i + 4]) for i in range(count)]
         for a in areas:
-            self.backend.clear(col, depth, a)
+            if sten is None:
+                self.backend.clear(col, depth, a)
+            else:
+                self.backend.clear(col, depth, a, stencil=sten, stencil_mask=0xFF)
         return self._ok()
 
     def Present(self):
@@ -518,15 +580,17 @@ class D3DDevice(Device):
                 normalize=True,  # Wine forces NORMALIZENORMALS on pre-DX7 devices (ddraw device.c)
                 world=world.T.copy(),
                 eye_position=tuple(inv_view[3, :3]))
-        tex_m, tex_proj = self._texture_transforms()
+        texgen = self._texgen(pretransformed)
+        tex_m, tex_proj = self._texture_transforms([tg is not None for tg in texgen])
         vs = VertexState(modelview=(world @ view).T.copy(), projection=proj.T.copy(),
                          viewport=self.viewport, api="d3d", texture_matrices=tex_m,
-                         texture_projected=tex_proj, lighting=lighting)
+                         texture_projected=tex_proj, lighting=lighting, texgen=texgen)
         units = [self._unit(i) for i in range(8)]
         program = lower_d3d(self.stage_states, self.textures,
                             {sd.name: self.render_states.get(sd.value) for sd in spec.RENDER_STATES.values()})
         return DrawCall(primitive=prim, vertices=verts, indices=indices, vertex_state=vs,
                         raster=self._raster(), units=units, program=program, api="d3d",
+                        fog=self._fog(pretransformed, proj),
                         raw_state={"stages": [dict(s) for s in self.stage_states],
                                    "render": {sd.name: self.render_states.get(sd.value)
                                               for sd in spec.RENDER_STATES.values()},
@@ -535,7 +599,23 @@ class D3DDevice(Device):
                                    "material": self.material, "viewport": self.viewport,
                                    "textures": list(self.textures)})
 
-    def _texture_transforms(self):
+    def _texgen(self, pretransformed: bool) -> list:
+        """D3DTSS_TCI_* per stage (the high word of TEXCOORDINDEX) as TexGen: the camera-space
+        normal, position or reflection vector into (s, t, r), q = 1 (DX7 "Automatically
+        Generated Texture Coordinates"; pipeline/texgen.py). T&L modes: an XYZRHW vertex has
+        no camera space, and its coordinates pass."""
+        modes = {1: "camera_normal", 2: "camera_position", 3: "camera_reflection"}
+        out = [None] * 8
+        if pretransformed:
+            return out
+        for i in range(8):
+            m = modes.get(self.stage_states[i]["D3DTSS_TEXCOORDINDEX"] >> 16)
+            if m is not None:
+                out[i] = TexGen(modes=(m, m, m, m), normalize=True,
+                                local_viewer=bool(self._rs("D3DRENDERSTATE_LOCALVIEWER")))
+        return out
+
+    def _texture_transforms(self, generated=(False,) * 8):
         """D3DTSS_TEXTURETRANSFORMFLAGS per stage as column-vector matrices on (s, t, r, q).
 
         D3D applies the matrix to the row vector of the coordinates with the missing
@@ -549,9 +629,13 @@ class D3DDevice(Device):
             if not count:
                 continue
             m = self._transform(f"D3DTRANSFORMSTATE_TEXTURE{i}").T  # column form
-            # (s, t, r, q) arrive as (u, v, 0, 1): feed (u, v, 1, 0) to the D3D matrix.
-            swap = np.array([[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 0, 1], [0, 0, 1, 0]], float)
-            full = m @ swap
+            if generated[i]:
+                # generated coordinates are (x, y, z, 1): the matrix applies as it is
+                full = m
+            else:
+                # (s, t, r, q) arrive as (u, v, 0, 1): feed (u, v, 1, 0) to the D3D matrix.
+                swap = np.array([[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 0, 1], [0, 0, 1, 0]], float)
+                full = m @ swap
             projected = bool(flags & E("D3DTTFF_PROJECTED"))
             keep = min(count, 4)
             out = np.zeros((4, 4))
@@ -579,10 +663,8 @@ class D3DDevice(Device):
         au = _ADDRESS.get(enums.name_of("D3DTADDRESS", st["D3DTSS_ADDRESSU"]), "wrap")
         av = _ADDRESS.get(enums.name_of("D3DTADDRESS", st["D3DTSS_ADDRESSV"]), "wrap")
         tci = st["D3DTSS_TEXCOORDINDEX"]
-        if tci >> 16 and tex is not None:
-            self._warn_once(f"tci{i}", f"stage {i}: D3DTSS_TCI_* texture-coordinate generation is not "
-                            "modelled; the coordinate set index is used")
-        return TextureUnit(texture=tex, target="2d", coord_set=tci & 0xFFFF, min_filter=minf_,
+        return TextureUnit(texture=tex, target=tex.target if tex is not None else "2d",
+                           coord_set=tci & 0xFFFF, min_filter=minf_,
                            mag_filter=magf, mip_filter=mipf, address=(au, av, "wrap"),
                            border_color=d3dcolor(st["D3DTSS_BORDERCOLOR"]),
                            lod_bias=float(st["D3DTSS_MIPMAPLODBIAS"]),
@@ -612,7 +694,29 @@ class D3DDevice(Device):
             alpha_test=bool(rs("D3DRENDERSTATE_ALPHATESTENABLE")),
             alpha_func=_CMP.get(enums.name_of("D3DCMP", rs("D3DRENDERSTATE_ALPHAFUNC")), "always"),
             alpha_ref=(int(rs("D3DRENDERSTATE_ALPHAREF") or 0) & 0xFF) / 255.0,
-            blend=bool(rs("D3DRENDERSTATE_ALPHABLENDENABLE")), src_blend=sf, dst_blend=df)
+            blend=bool(rs("D3DRENDERSTATE_ALPHABLENDENABLE")), src_blend=sf, dst_blend=df,
+            # ZBIAS: one minimum resolvable depth difference per step toward the viewer
+            # (pipeline/offset.py says why)
+            offset_fill=bool(rs("D3DRENDERSTATE_ZBIAS")), offset_line=bool(rs("D3DRENDERSTATE_ZBIAS")),
+            offset_point=bool(rs("D3DRENDERSTATE_ZBIAS")),
+            offset_units=-float(min(int(rs("D3DRENDERSTATE_ZBIAS") or 0), 16)),
+            stencil_test=bool(rs("D3DRENDERSTATE_STENCILENABLE")),
+            stencil_func=_CMP.get(enums.name_of("D3DCMP", rs("D3DRENDERSTATE_STENCILFUNC")), "always"),
+            stencil_ref=int(rs("D3DRENDERSTATE_STENCILREF")) & 0xFF,
+            stencil_mask=int(rs("D3DRENDERSTATE_STENCILMASK")) & 0xFF,
+            stencil_write_mask=int(rs("D3DRENDERSTATE_STENCILWRITEMASK")) & 0xFF,
+            stencil_fail=self._stencil_op("D3DRENDERSTATE_STENCILFAIL"),
+            stencil_zfail=self._stencil_op("D3DRENDERSTATE_STENCILZFAIL"),
+            stencil_zpass=self._stencil_op("D3DRENDERSTATE_STENCILPASS"))
+
+    def _stencil_op(self, state: str) -> str:
+        """D3DSTENCILOP_* as the pipeline names it: INCRSAT/DECRSAT clamp, INCR/DECR wrap
+        (DX7 docs; the D3D INCR is GL's INCR_WRAP)."""
+        return {"D3DSTENCILOP_KEEP": "keep", "D3DSTENCILOP_ZERO": "zero",
+                "D3DSTENCILOP_REPLACE": "replace", "D3DSTENCILOP_INCRSAT": "incr_sat",
+                "D3DSTENCILOP_DECRSAT": "decr_sat", "D3DSTENCILOP_INVERT": "invert",
+                "D3DSTENCILOP_INCR": "incr_wrap", "D3DSTENCILOP_DECR": "decr_wrap"}.get(
+            enums.name_of("D3DSTENCILOP", self._rs(state)), "keep")
 
     # ------------------------------------------------------------ dumps
 

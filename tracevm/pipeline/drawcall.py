@@ -38,6 +38,7 @@ class Vertices:
         (0, 0, 0, 1).
     has_color / has_specular / has_normal: what the vertex format supplied (the D3D
         lighting rule and GL colour material need to know).
+    fog_coord: (n,) float64 GL fog coordinates (glFogCoord / FOG_COORD_ARRAY), or None.
     """
 
     position: np.ndarray
@@ -49,6 +50,7 @@ class Vertices:
     has_color: bool = True
     has_specular: bool = False
     has_normal: bool = False
+    fog_coord: Optional[np.ndarray] = None
     #: GL material colours per vertex, when glMaterial changed them between glBegin and
     #: glEnd (GL 1.5 §2.7): {"front"|"back": {"ambient"|"diffuse"|"specular"|"emission":
     #: (n, 4) float64}}; None: the draw's Lighting.material holds for every vertex
@@ -141,6 +143,28 @@ class Lighting:
 
 
 @dataclass
+class TexGen:
+    """Texture-coordinate generation of one unit (GL 1.5 §2.11.4; DX7 D3DTSS_TCI_*).
+
+    modes: 4 entries for s, t, r, q, each None (the vertex's own coordinate passes) or
+        GL: "object_linear", "eye_linear", "sphere_map", "reflection_map", "normal_map";
+        D3D: "camera_normal", "camera_position", "camera_reflection" (TCI_* generate the
+        camera-space (x, y, z) into s, t, r, and q = 1).
+    planes: 4 (4,) planes: the object plane for object_linear, the eye plane -- already
+        p M^-1 with M the modelview when it was specified -- for eye_linear.
+    normalize: normalize the eye-space normal first (GL_NORMALIZE / RESCALE_NORMAL; D3D
+        always). local_viewer: D3D reflection: the eye-to-vertex direction (TRUE) or
+        (0, 0, 1) (LOCALVIEWER FALSE); GL always uses the direction to the vertex.
+    """
+
+    modes: tuple = (None, None, None, None)
+    planes: tuple = ((1.0, 0.0, 0.0, 0.0), (0.0, 1.0, 0.0, 0.0), (0.0, 0.0, 0.0, 0.0),
+                     (0.0, 0.0, 0.0, 0.0))
+    normalize: bool = False
+    local_viewer: bool = True
+
+
+@dataclass
 class VertexState:
     """Transforms of a draw.
 
@@ -154,6 +178,8 @@ class VertexState:
         column-vector matrix applied to that unit's (s, t, r, q).
     texture_projected: list of 8 bools: divide (s, t, r) by q (D3DTTFF_PROJECTED or GL's
         always-projective lookup; GL passes True).
+    texgen: list of 8 entries, None or a :class:`TexGen` applied to the unit's coordinates
+        before its texture matrix.
     scissor_box: None (no scissor test) or GL's (x, y, width, height) in window
         coordinates (bottom-left origin): fragments outside it are discarded (GL 1.5 §4.1.2).
     """
@@ -165,6 +191,7 @@ class VertexState:
     texture_matrices: list = field(default_factory=lambda: [None] * 8)
     texture_projected: list = field(default_factory=lambda: [False] * 8)
     lighting: Lighting = None
+    texgen: list = field(default_factory=lambda: [None] * 8)
     scissor_box: Optional[tuple] = None
 
 
@@ -201,10 +228,60 @@ class RasterState:
     color_mask: tuple = (True, True, True, True)
     line_width: float = 1.0
     point_size: float = 1.0
+    # GL_COLOR_LOGIC_OP (pipeline/logicop.py): None, or the op name ("xor", "and", ...)
+    logic_op: Optional[str] = None
+    # Depth offset (pipeline/offset.py): enabled per polygon rasterization mode (GL's
+    # POLYGON_OFFSET_FILL / LINE / POINT; D3D ZBIAS sets fill, wireframe and point alike)
+    offset_fill: bool = False
+    offset_line: bool = False
+    offset_point: bool = False
+    offset_factor: float = 0.0
+    offset_units: float = 0.0
+    # The stencil test (pipeline/stencil.py): function as depth_func; ops "keep", "zero",
+    # "replace", "incr_sat", "decr_sat", "invert", "incr_wrap", "decr_wrap"; masks 8-bit.
+    stencil_test: bool = False
+    stencil_func: str = "always"
+    stencil_ref: int = 0
+    stencil_mask: int = 0xFF
+    stencil_write_mask: int = 0xFF
+    stencil_fail: str = "keep"
+    stencil_zfail: str = "keep"
+    stencil_zpass: str = "keep"
     # Winding of front faces as the picture shows it (the same sense as ``cull``), for GL
     # two-sided lighting: glFrontFace(GL_CCW), GL's default, is "ccw" -- counter-clockwise
     # in window coordinates is counter-clockwise on screen; glFrontFace(GL_CW) is "cw".
     front_face: str = "cw"
+
+
+@dataclass
+class Fog:
+    """Fog of a draw, both APIs (GL 1.5 §3.10; DX7 "Fog"), applied to the combiner's RGB
+    after the colour sum and before the alpha test: ``C' = f C + (1 - f) fog_color``.
+
+    mode: "linear" (f = (end - c) / (end - start)), "exp" (f = exp(-density c)), "exp2"
+        (f = exp(-(density c)^2)); f is clamped to [0, 1].
+    source: where the per-fragment c (or f) comes from --
+        "eye":      GL FRAGMENT_DEPTH: c = |z_e| per vertex, interpolated (GL allows the
+                    |z_e| approximation of the eye distance; Mesa's fixed-function vertex
+                    program computes exactly that, NV_fog_distance's EYE_PLANE_ABSOLUTE);
+        "coord":    GL FOG_COORD: c = the vertex fog coordinate, interpolated;
+        "specular": D3D vertex fog: f itself = the specular alpha, interpolated;
+        "vertex":   D3D vertex fog computed by the pipeline: f per vertex from the camera-
+                    space depth z (or, with ``range``, the distance to the eye), then
+                    interpolated as the specular alpha it is stored in;
+        "z" / "w":  D3D table (pixel) fog from the fragment's window z in [0, 1], or its
+                    eye-relative depth w = 1 / (1/w) (DX7 "Eye-Relative vs. Z-Based Depth").
+    color: RGB in [0, 1].
+    """
+
+    enabled: bool = False
+    mode: str = "exp"
+    start: float = 0.0
+    end: float = 1.0
+    density: float = 1.0
+    color: tuple = (0.0, 0.0, 0.0)
+    source: str = "eye"
+    range: bool = False
 
 
 @dataclass
@@ -262,3 +339,4 @@ class DrawCall:
     raw_state: dict = field(default_factory=dict)
     call_no: int = 0
     span: object = None
+    fog: Fog = field(default_factory=Fog)

@@ -135,7 +135,7 @@ def blend(src: np.ndarray, dst: np.ndarray, rs, src_clamped: bool = False) -> np
 
 def merge_layer(color: np.ndarray, depth: np.ndarray, pix, rgba: np.ndarray,
                 z, rs, probe=None, probe_j=None, rgba_clamped: bool = False,
-                cover=None) -> None:
+                cover=None, stencil=None) -> None:
     """Output-merge one layer of fragments (distinct pixels) into a band.
 
     color: (4, m) float32 view, depth: (m,) float32 view, pix: (n,) int flat indices into
@@ -146,7 +146,9 @@ def merge_layer(color: np.ndarray, depth: np.ndarray, pix, rgba: np.ndarray,
     pixel's fragment in this layer (or None). ``rgba_clamped``: the caller guarantees
     ``rgba`` in [0, 1] (the combiner clamps every stage result), so without blending the
     clamp before the write is the identity and is skipped. ``cover``: with a slice, an (n,)
-    bool mask of the range slots that hold a fragment (None: all of them).
+    bool mask of the range slots that hold a fragment (None: all of them). ``stencil``: the
+    band's (m,) uint8 stencil view when the stencil test is on (pipeline/stencil.py; the
+    order is alpha test, stencil test, depth test, GL 1.5 chapter 4).
 
     A dense range whose fragments mostly survive the tests (at least 7/8, ``cover``
     included) stays a slice: every step runs on the whole range and the writes go through
@@ -160,7 +162,21 @@ def merge_layer(color: np.ndarray, depth: np.ndarray, pix, rgba: np.ndarray,
             probe.record("alpha_test", ref=rs.alpha_ref, func=rs.alpha_func,
                          value=rgba[3, pj], passed=bool(ok[pj]))
         keep = ok if keep is None else (keep & ok)
-    if rs.depth_test:
+    if stencil is not None and getattr(rs, "stencil_test", False):
+        from .stencil import stencil_stage
+        sv = stencil[pix] if dense else np.take(stencil, pix, mode="wrap")
+        dok = None
+        if rs.depth_test:
+            stored = depth[pix] if dense else np.take(depth, pix, mode="wrap")
+            dok = np.broadcast_to(compare(rs.depth_func, z, stored), sv.shape)
+        new, ok = stencil_stage(rs, sv, keep, dok)
+        if pj is not None and (keep is None or keep[pj]):
+            probe.record("stencil_test", ref=int(rs.stencil_ref), mask=int(rs.stencil_mask) & 255,
+                         func=rs.stencil_func, stored=int(sv[pj]), written=int(new[pj]),
+                         depth_passed=None if dok is None else bool(dok[pj]), passed=bool(ok[pj]))
+        stencil[pix] = new
+        keep = ok
+    elif rs.depth_test:
         stored = depth[pix] if dense else np.take(depth, pix, mode="wrap")
         ok = compare(rs.depth_func, z, stored)
         if pj is not None and (keep is None or keep[pj]):
@@ -202,7 +218,15 @@ def merge_layer(color: np.ndarray, depth: np.ndarray, pix, rgba: np.ndarray,
     mask = tuple(bool(m) for m in rs.color_mask)
     if not any(mask):
         return
-    if rs.blend:
+    lop = getattr(rs, "logic_op", None)
+    if lop is not None:
+        # the logic op bypasses blending (GL 1.5 §4.1.10; pipeline/logicop.py)
+        from .logicop import apply as logic_apply
+        dst = color[:, pix] if dense else np.take(color, pix, axis=1, mode="wrap")
+        out = logic_apply(lop, rgba, dst)
+        if pj is not None:
+            probe.record("logic_op", op=lop, src=rgba[:, pj], dst=dst[:, pj], result=out[:, pj])
+    elif rs.blend:
         dst = color[:, pix] if dense else np.take(color, pix, axis=1, mode="wrap")
         out = blend(rgba, dst, rs, src_clamped=rgba_clamped)
         if pj is not None:

@@ -17,7 +17,8 @@ from .types import (
 __all__ = [
     "FUNCTIONS", "TEXENV_PNAMES", "TEXENV_BY_NAME", "TEXENV_TARGETS", "TEXPARAM_PNAMES",
     "TEXPARAM_BY_NAME", "LIGHT_PNAMES", "LIGHT_RANGES", "MATERIAL_PNAMES",
-    "LIGHT_MODEL_PNAMES", "ENABLE_CAPS", "CLIENT_STATES", "BLEND_FACTORS",
+    "LIGHT_MODEL_PNAMES", "FOG_PNAMES", "FOG_BY_NAME", "TEXGEN_PNAMES", "TEXGEN_COORDS",
+    "TEXGEN_MODES_FOR", "ENABLE_CAPS", "CLIENT_STATES", "BLEND_FACTORS",
     "BLEND_SRC_FACTORS", "BLEND_DST_FACTORS", "COMPARE_FUNCS", "PRIMITIVES",
     "INTERNAL_FORMATS", "PIXEL_FORMATS", "PIXEL_TYPES", "TEXTURE_TARGETS",
     "TEXIMAGE2D_TARGETS", "TEXIMAGE3D_TARGETS", "MATRIX_MODES", "LIST_MODES", "FACES",
@@ -255,6 +256,60 @@ _LIGHT_MODEL_ROWS.append(StateDef(
 LIGHT_MODEL_PNAMES: dict[int, StateDef] = {r.value: r for r in _LIGHT_MODEL_ROWS}
 
 # =====================================================================================
+# Fog (GL 1.5 §3.10, table 6.9; EXT_fog_coord). DENSITY < 0 is INVALID_VALUE; the colour
+# is clamped to [0, 1] when specified; FOG_INDEX is colour-index state (stored only).
+# =====================================================================================
+
+_FOG_ROWS = [
+    StateDef("GL_FOG_MODE", gl("FOG_MODE"), _E, gl("EXP"), None,
+             _set("LINEAR", "EXP", "EXP2"), "GL 1.0", "f = (e - c)/(e - s), exp(-d c), exp(-(d c)^2)"),
+    StateDef("GL_FOG_DENSITY", gl("FOG_DENSITY"), Float(), 1.0, None, None, "GL 1.0",
+             "negative is INVALID_VALUE"),
+    StateDef("GL_FOG_START", gl("FOG_START"), Float(), 0.0, None, None, "GL 1.0"),
+    StateDef("GL_FOG_END", gl("FOG_END"), Float(), 1.0, None, None, "GL 1.0"),
+    StateDef("GL_FOG_INDEX", gl("FOG_INDEX"), Float(), 0.0, None, None, "GL 1.0",
+             "colour-index mode only; stored, no effect in RGBA mode"),
+    StateDef("GL_FOG_COLOR", gl("FOG_COLOR"), _V4, (0.0, 0.0, 0.0, 0.0), None, None,
+             "GL 1.0", "clamped to [0,1] when specified; the iv form maps ints as signed colours",
+             4),
+    StateDef("GL_FOG_COORD_SRC", gl("FOG_COORD_SRC"), _E, gl("FRAGMENT_DEPTH"), None,
+             _set("FOG_COORD", "FRAGMENT_DEPTH"), "EXT_fog_coord",
+             "FRAGMENT_DEPTH: c = |z_e| (eye distance); FOG_COORD: the interpolated fog coordinate"),
+]
+# =====================================================================================
+# Texture-coordinate generation (GL 1.5 §2.11.4, table 6.13; ARB_texture_cube_map).
+# Per unit and per coordinate S, T, R, Q; ``default_for(i)`` gives coordinate i's default
+# (the S plane is (1, 0, 0, 0), T's (0, 1, 0, 0), R's and Q's zero).
+# =====================================================================================
+
+TEXGEN_COORDS = ("GL_S", "GL_T", "GL_R", "GL_Q")
+_PLANES = ((1.0, 0.0, 0.0, 0.0), (0.0, 1.0, 0.0, 0.0), (0.0, 0.0, 0.0, 0.0),
+           (0.0, 0.0, 0.0, 0.0))
+_TEXGEN_ROWS = [
+    StateDef("GL_TEXTURE_GEN_MODE", gl("TEXTURE_GEN_MODE"), _E, gl("EYE_LINEAR"), None,
+             _set("OBJECT_LINEAR", "EYE_LINEAR", "SPHERE_MAP", "REFLECTION_MAP", "NORMAL_MAP"),
+             "GL 1.0", "SPHERE_MAP for S and T only; REFLECTION_MAP and NORMAL_MAP (GL 1.3) "
+             "for S, T and R; anything else is INVALID_ENUM"),
+    StateDef("GL_OBJECT_PLANE", gl("OBJECT_PLANE"), _V4, _PLANES, None, None, "GL 1.0",
+             "g = p . (x_o, y_o, z_o, w_o)", 4),
+    StateDef("GL_EYE_PLANE", gl("EYE_PLANE"), _V4, _PLANES, None, None, "GL 1.0",
+             "stored as p M^-1 with M the modelview current when it is specified", 4),
+]
+#: glTexGen pname value -> row
+TEXGEN_PNAMES: dict[int, StateDef] = {r.value: r for r in _TEXGEN_ROWS}
+#: modes each coordinate accepts (GL 1.5 §2.11.4)
+TEXGEN_MODES_FOR = {
+    "GL_S": _set("OBJECT_LINEAR", "EYE_LINEAR", "SPHERE_MAP", "REFLECTION_MAP", "NORMAL_MAP"),
+    "GL_T": _set("OBJECT_LINEAR", "EYE_LINEAR", "SPHERE_MAP", "REFLECTION_MAP", "NORMAL_MAP"),
+    "GL_R": _set("OBJECT_LINEAR", "EYE_LINEAR", "REFLECTION_MAP", "NORMAL_MAP"),
+    "GL_Q": _set("OBJECT_LINEAR", "EYE_LINEAR"),
+}
+
+#: glFog pname value -> row
+FOG_PNAMES: dict[int, StateDef] = {r.value: r for r in _FOG_ROWS}
+FOG_BY_NAME: dict[str, StateDef] = _by_name(_FOG_ROWS)
+
+# =====================================================================================
 # Value sets
 # =====================================================================================
 
@@ -264,24 +319,23 @@ ENABLE_CAPS = _set(
     "ALPHA_TEST", "CULL_FACE", "LIGHTING", "COLOR_MATERIAL", "NORMALIZE", "RESCALE_NORMAL",
     "FOG", "DITHER", "SCISSOR_TEST", "STENCIL_TEST", "COLOR_SUM", "TEXTURE_GEN_S",
     "TEXTURE_GEN_T", "TEXTURE_GEN_R", "TEXTURE_GEN_Q", "POINT_SMOOTH", "LINE_SMOOTH",
-    "POLYGON_SMOOTH", "POLYGON_OFFSET_FILL", "COLOR_LOGIC_OP",
+    "POLYGON_SMOOTH", "POLYGON_OFFSET_FILL", "POLYGON_OFFSET_LINE", "POLYGON_OFFSET_POINT",
+    "COLOR_LOGIC_OP",
     *(f"LIGHT{i}" for i in range(8)), *(f"CLIP_PLANE{i}" for i in range(6)),
 )
 #: capabilities tracevm accepts but does not model: cap -> what it would change. The GL
 #: device warns once when a draw happens with one enabled (GL_DITHER is left out: it is on
 #: by default and dithering is implementation-dependent, GL 1.5 §4.1.9; tracevm rounds).
 UNMODELLED_CAPS = {
-    "GL_FOG": "fog", "GL_STENCIL_TEST": "the stencil buffer",
-    "GL_POLYGON_OFFSET_FILL": "polygon offset", "GL_COLOR_LOGIC_OP": "logic ops",
     "GL_POINT_SMOOTH": "point antialiasing", "GL_LINE_SMOOTH": "line antialiasing",
     "GL_POLYGON_SMOOTH": "polygon antialiasing",
-    **{f"GL_TEXTURE_GEN_{c}": "texture-coordinate generation" for c in "STRQ"},
     **{f"GL_CLIP_PLANE{i}": "user clip planes" for i in range(6)},
 }
 
 #: glEnableClientState arrays
 CLIENT_STATES = _set("VERTEX_ARRAY", "NORMAL_ARRAY", "COLOR_ARRAY", "TEXTURE_COORD_ARRAY",
-                     "SECONDARY_COLOR_ARRAY", "INDEX_ARRAY", "EDGE_FLAG_ARRAY")
+                     "SECONDARY_COLOR_ARRAY", "INDEX_ARRAY", "EDGE_FLAG_ARRAY",
+                     "FOG_COORD_ARRAY")
 
 #: every blend factor of GL 1.4 (the constant factors are the imaging subset in 1.3)
 BLEND_FACTORS = _set(
@@ -294,6 +348,16 @@ BLEND_FACTORS = _set(
 # SRC_ALPHA_SATURATE stays a source factor only (GL 1.5 table 4.1).
 BLEND_SRC_FACTORS = BLEND_FACTORS
 BLEND_DST_FACTORS = BLEND_FACTORS - _set("SRC_ALPHA_SATURATE")
+
+#: glLogicOp opcodes (GL 1.5 table 4.5)
+LOGIC_OPS = _set("CLEAR", "AND", "AND_REVERSE", "COPY", "AND_INVERTED", "NOOP", "XOR", "OR",
+                 "NOR", "EQUIV", "INVERT", "OR_REVERSE", "COPY_INVERTED", "OR_INVERTED",
+                 "NAND", "SET")
+
+#: glStencilOp operations -> the pipeline's names (pipeline/stencil.py)
+STENCIL_OPS = {"GL_KEEP": "keep", "GL_ZERO": "zero", "GL_REPLACE": "replace",
+               "GL_INCR": "incr_sat", "GL_DECR": "decr_sat", "GL_INVERT": "invert",
+               "GL_INCR_WRAP": "incr_wrap", "GL_DECR_WRAP": "decr_wrap"}
 
 #: glDepthFunc / glAlphaFunc
 COMPARE_FUNCS = _set("NEVER", "LESS", "EQUAL", "LEQUAL", "GREATER", "NOTEQUAL", "GEQUAL",
@@ -410,7 +474,9 @@ GET_PNAMES: dict[int, int] = {gl(n): c for n, c in [
     ("BUMP_ROT_MATRIX_SIZE_ATI", 1), ("BUMP_NUM_TEX_UNITS_ATI", 1),
     ("BUMP_TEX_UNITS_ATI", MAX_TEXTURE_UNITS), ("LIGHT_MODEL_AMBIENT", 4),
     ("LIGHT_MODEL_LOCAL_VIEWER", 1), ("LIGHT_MODEL_TWO_SIDE", 1),
-    ("LIGHT_MODEL_COLOR_CONTROL", 1),
+    ("LIGHT_MODEL_COLOR_CONTROL", 1), ("FOG_MODE", 1), ("FOG_DENSITY", 1), ("FOG_START", 1),
+    ("FOG_END", 1), ("FOG_COLOR", 4), ("FOG_COORD_SRC", 1), ("CURRENT_FOG_COORD", 1),
+    ("TEXTURE_GEN_S", 1), ("TEXTURE_GEN_T", 1), ("TEXTURE_GEN_R", 1), ("TEXTURE_GEN_Q", 1),
 ]}
 
 #: the glGetError codes, value -> canonical name
@@ -534,6 +600,9 @@ _fn("glTexCoordPointer", _p("size", _I), _p("type", _E), _p("stride", _I),
 _scp = _fn("glSecondaryColorPointer", _p("size", _I), _p("type", _E), _p("stride", _I),
            _p("pointer", _PTR))
 _alias("glSecondaryColorPointerEXT", _scp)
+_fcp = _fn("glFogCoordPointer", _p("type", _E), _p("stride", _I), _p("pointer", _PTR),
+           doc="EXT_fog_coord / GL 1.4: one fog coordinate per vertex")
+_alias("glFogCoordPointerEXT", _fcp)
 _fn("glEnableClientState", _p("array", _E))
 _fn("glDisableClientState", _p("array", _E))
 _fn("glDrawArrays", _p("mode", _E), _p("first", _I), _p("count", _I))
@@ -552,6 +621,18 @@ _fn("glTexParameterf", _p("target", _E), _p("pname", _E), _p("param", _TEXPARAM_
 _fn("glTexParameteriv", _p("target", _E), _p("pname", _E), _p("params", _IV))
 _fn("glTexParameterfv", _p("target", _E), _p("pname", _E), _p("params", _FV))
 # internalformat is GLint in GL 1.x (1..4 or an enum): Enum accepts plain numbers
+_fn("glReadPixels", _p("x", _I), _p("y", _I), _p("width", _I), _p("height", _I),
+    _p("format", _E), _p("type", _E), _p("pixels", Ref(Any_())),
+    doc="the colour buffer's window rectangle into an array, bottom row first, one number "
+        "per component (GL 1.5 §4.3.2)")
+_fn("glCopyTexImage2D", _p("target", _E), _p("level", _I), _p("internalformat", _E),
+    _p("x", _I), _p("y", _I), _p("width", _I), _p("height", _I), _p("border", _I),
+    doc="the texture image from the colour buffer's window rectangle (GL 1.5 §3.8.2)")
+_fn("glCopyTexSubImage2D", _p("target", _E), _p("level", _I), _p("xoffset", _I),
+    _p("yoffset", _I), _p("x", _I), _p("y", _I), _p("width", _I), _p("height", _I))
+_fn("glTexImage1D", _p("target", _E), _p("level", _I), _p("internalformat", _E),
+    _p("width", _I), _p("border", _I), _p("format", _E), _p("type", _E),
+    _p("pixels", Any_()), doc="a row of texels; s only (GL 1.5 §3.8.1)")
 _fn("glTexImage2D", _p("target", _E), _p("level", _I), _p("internalformat", _E),
     _p("width", _I), _p("height", _I), _p("border", _I), _p("format", _E), _p("type", _E),
     _p("pixels", Any_()), doc="pixels: brace list, array, NULL or tvImage(...); rows bottom-up")
@@ -580,6 +661,8 @@ _fn("glCullFace", _p("mode", _E))
 _fn("glFrontFace", _p("mode", _E))
 _fn("glShadeModel", _p("mode", _E))
 _fn("glPolygonMode", _p("face", _E), _p("mode", _E))
+_fn("glPolygonOffset", *_floats("factor", "units"),
+    doc="o = m factor + r units (GL 1.5 §3.5.5), r = 1/(2^24 - 1)"),
 _fn("glLineWidth", _p("width", _F))
 _fn("glPointSize", _p("size", _F))
 _fn("glClearColor", *_floats("red", "green", "blue", "alpha"))
@@ -587,6 +670,14 @@ _fn("glClearDepth", _p("depth", _F))
 _fn("glClear", _p("mask", _BF))
 _fn("glViewport", _p("x", _I), _p("y", _I), _p("width", _I), _p("height", _I))
 _fn("glScissor", _p("x", _I), _p("y", _I), _p("width", _I), _p("height", _I))
+# --- the stencil buffer (GL 1.5 §4.1.5, §4.2.2-3; EXT_stencil_wrap): 8 bits
+_fn("glLogicOp", _p("opcode", _E), doc="GL_COLOR_LOGIC_OP: 16 ops on the 8-bit values")
+_fn("glStencilFunc", _p("func", _E), _p("ref", _I), _p("mask", _U),
+    doc="ref clamped to [0, 255]; (ref & mask) func (stencil & mask)")
+_fn("glStencilOp", _p("fail", _E), _p("zfail", _E), _p("zpass", _E),
+    doc="KEEP, ZERO, REPLACE, INCR, DECR (saturating), INVERT, INCR_WRAP, DECR_WRAP")
+_fn("glStencilMask", _p("mask", _U), doc="the write mask; glClear honours it")
+_fn("glClearStencil", _p("s", _I))
 
 # --- matrices (column-major arrays, GL 1.5 §2.11.2)
 _fn("glMatrixMode", _p("mode", _E))
@@ -614,6 +705,32 @@ _fn("gluPerspective", *_floats("fovy", "aspect", "zNear", "zFar"), doc="fovy in 
 _fn("gluLookAt", *_floats("eyeX", "eyeY", "eyeZ", "centerX", "centerY", "centerZ",
                           "upX", "upY", "upZ"))
 _fn("gluOrtho2D", *_floats("left", "right", "bottom", "top"))
+
+# --- texture-coordinate generation (GL 1.5 §2.11.4), on the active unit
+_TG_SCALAR = Polymorphic("pname", {gl("TEXTURE_GEN_MODE"): _E}, Float())
+for _s in ("i", "f"):
+    _tg = _fn(f"glTexGen{_s}", _p("coord", _E), _p("pname", _E), _p("param", _TG_SCALAR))
+_alias("glTexGend", _tg)
+_tgv = _fn("glTexGenfv", _p("coord", _E), _p("pname", _E), _p("params", _FV),
+           doc="OBJECT_PLANE / EYE_PLANE take 4 values; EYE_PLANE is transformed by the "
+               "inverse of the current modelview")
+_alias("glTexGendv", _tgv)
+_fn("glTexGeniv", _p("coord", _E), _p("pname", _E), _p("params", _IV))
+
+# --- fog (GL 1.5 §3.10; EXT_fog_coord)
+_FOG_SCALAR = Polymorphic("pname", {v: r.type for v, r in FOG_PNAMES.items() if r.count == 1},
+                          Float())
+_fn("glFogf", _p("pname", _E), _p("param", _FOG_SCALAR))
+_fn("glFogi", _p("pname", _E), _p("param", _FOG_SCALAR))
+_fn("glFogfv", _p("pname", _E), _p("params", _FV))
+_fn("glFogiv", _p("pname", _E), _p("params", _IV),
+    doc="FOG_COLOR maps ints as signed colours (GL 1.5 table 2.9)")
+_fc = _fn("glFogCoordf", _p("coord", _F), doc="the current fog coordinate (EXT_fog_coord / GL 1.4)")
+_alias("glFogCoordfEXT", _fc)
+_alias("glFogCoordd", _fc)
+_alias("glFogCoorddEXT", _fc)
+_fcv = _fn("glFogCoordfv", _p("coord", Array(Float(), 1)))
+_alias("glFogCoordfvEXT", _fcv)
 
 # --- lighting
 _fn("glLightf", _p("light", _E), _p("pname", _E), _p("param", _F))
