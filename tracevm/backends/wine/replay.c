@@ -117,6 +117,24 @@ static void release_target(void)
     target = NULL;
 }
 
+/* the description of a w x h 32-bit RGB 3D-device offscreen surface in memory `memcaps`
+   (DDSCAPS_VIDEOMEMORY or DDSCAPS_SYSTEMMEMORY) */
+static void rgb32_target_desc(DDSURFACEDESC2 *desc, DWORD w, DWORD h, DWORD memcaps)
+{
+    memset(desc, 0, sizeof(*desc));
+    desc->dwSize = sizeof(*desc);
+    desc->dwFlags = DDSD_CAPS | DDSD_WIDTH | DDSD_HEIGHT | DDSD_PIXELFORMAT;
+    desc->dwWidth = w;
+    desc->dwHeight = h;
+    desc->ddsCaps.dwCaps = DDSCAPS_OFFSCREENPLAIN | DDSCAPS_3DDEVICE | memcaps;
+    desc->ddpfPixelFormat.dwSize = sizeof(desc->ddpfPixelFormat);
+    desc->ddpfPixelFormat.dwFlags = DDPF_RGB;
+    desc->ddpfPixelFormat.dwRGBBitCount = 32;
+    desc->ddpfPixelFormat.dwRBitMask = 0x00ff0000;
+    desc->ddpfPixelFormat.dwGBitMask = 0x0000ff00;
+    desc->ddpfPixelFormat.dwBBitMask = 0x000000ff;
+}
+
 /* format 0: X8R8G8B8, 1: A8R8G8B8 (the wine backend's default: it keeps drawn alpha) */
 static void create_target(DWORD w, DWORD h, DWORD format)
 {
@@ -124,18 +142,7 @@ static void create_target(DWORD w, DWORD h, DWORD format)
     HRESULT hr;
 
     release_target();
-    memset(&desc, 0, sizeof(desc));
-    desc.dwSize = sizeof(desc);
-    desc.dwFlags = DDSD_CAPS | DDSD_WIDTH | DDSD_HEIGHT | DDSD_PIXELFORMAT;
-    desc.dwWidth = w;
-    desc.dwHeight = h;
-    desc.ddsCaps.dwCaps = DDSCAPS_OFFSCREENPLAIN | DDSCAPS_3DDEVICE | DDSCAPS_VIDEOMEMORY;
-    desc.ddpfPixelFormat.dwSize = sizeof(desc.ddpfPixelFormat);
-    desc.ddpfPixelFormat.dwFlags = DDPF_RGB;
-    desc.ddpfPixelFormat.dwRGBBitCount = 32;
-    desc.ddpfPixelFormat.dwRBitMask = 0x00ff0000;
-    desc.ddpfPixelFormat.dwGBitMask = 0x0000ff00;
-    desc.ddpfPixelFormat.dwBBitMask = 0x000000ff;
+    rgb32_target_desc(&desc, w, h, DDSCAPS_VIDEOMEMORY);
     if (format == 1)
     {
         desc.ddpfPixelFormat.dwFlags |= DDPF_ALPHAPIXELS;
@@ -193,17 +200,7 @@ static void probe_sysmem(void)
     IDirect3DDevice7 *dev;
     HRESULT hr;
 
-    memset(&desc, 0, sizeof(desc));
-    desc.dwSize = sizeof(desc);
-    desc.dwFlags = DDSD_CAPS | DDSD_WIDTH | DDSD_HEIGHT | DDSD_PIXELFORMAT;
-    desc.dwWidth = desc.dwHeight = 64;
-    desc.ddsCaps.dwCaps = DDSCAPS_OFFSCREENPLAIN | DDSCAPS_3DDEVICE | DDSCAPS_SYSTEMMEMORY;
-    desc.ddpfPixelFormat.dwSize = sizeof(desc.ddpfPixelFormat);
-    desc.ddpfPixelFormat.dwFlags = DDPF_RGB;
-    desc.ddpfPixelFormat.dwRGBBitCount = 32;
-    desc.ddpfPixelFormat.dwRBitMask = 0x00ff0000;
-    desc.ddpfPixelFormat.dwGBitMask = 0x0000ff00;
-    desc.ddpfPixelFormat.dwBBitMask = 0x000000ff;
+    rgb32_target_desc(&desc, 64, 64, DDSCAPS_SYSTEMMEMORY);
     hr = IDirectDraw7_CreateSurface(ddraw, &desc, &surface, NULL);
     if (FAILED(hr))
     {

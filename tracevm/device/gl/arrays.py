@@ -298,6 +298,22 @@ class ArrayState:
             raise self.fail("an index is outside the client array")
         return np.asarray(rows, dtype=np.float64)[idx]
 
+    def _color_array(self, cap: str, key: str, idx: np.ndarray, current, channels: int) -> np.ndarray:
+        """(n, 4) float32 colours of the vertices ``idx`` from the enabled array ``key``
+        (unsigned bytes normalised, at most ``channels`` of them taken; the rest 1), or the
+        current colour for every vertex when the array is off."""
+        n = len(idx)
+        if cap in self.client_enabled and key in self.arrays:
+            ca = self.arrays[key]
+            c = self._gather(ca, idx)
+            if ca.type == "GL_UNSIGNED_BYTE":
+                c = c / 255.0
+            out = np.ones((n, 4), np.float32)
+            k = min(c.shape[1], channels)
+            out[:, :k] = c[:, :k]
+            return out
+        return np.tile(np.array(current, np.float32), (n, 1))
+
     def _arrays_vertices(self, idx: np.ndarray) -> Optional[Vertices]:
         if "GL_VERTEX_ARRAY" not in self.client_enabled or "vertex" not in self.arrays:
             return None
@@ -306,24 +322,8 @@ class ArrayState:
         pos = np.zeros((n, 4))
         pos[:, 3] = 1.0
         pos[:, :p.shape[1]] = p
-        if "GL_COLOR_ARRAY" in self.client_enabled and "color" in self.arrays:
-            ca = self.arrays["color"]
-            c = self._gather(ca, idx)
-            if ca.type == "GL_UNSIGNED_BYTE":
-                c = c / 255.0
-            col = np.ones((n, 4), np.float32)
-            col[:, :c.shape[1]] = c
-        else:
-            col = np.tile(np.array(self.color, np.float32), (n, 1))
-        if "GL_SECONDARY_COLOR_ARRAY" in self.client_enabled and "secondary" in self.arrays:
-            ca = self.arrays["secondary"]
-            c = self._gather(ca, idx)
-            if ca.type == "GL_UNSIGNED_BYTE":
-                c = c / 255.0
-            sec = np.ones((n, 4), np.float32)
-            sec[:, :3] = c[:, :3]
-        else:
-            sec = np.tile(np.array(self.secondary, np.float32), (n, 1))
+        col = self._color_array("GL_COLOR_ARRAY", "color", idx, self.color, 4)
+        sec = self._color_array("GL_SECONDARY_COLOR_ARRAY", "secondary", idx, self.secondary, 3)
         if "GL_NORMAL_ARRAY" in self.client_enabled and "normal" in self.arrays:
             nrm = self._gather(self.arrays["normal"], idx)
         else:

@@ -301,16 +301,24 @@ class TextureState:
             obj.levels[level] = entry
         obj._cache = None
 
-    def glCopyTexSubImage2D(self, target, level, xoffset, yoffset, x, y, width, height):
+    def _sub_image(self, target, level, x, y, width, height):
+        """The 2D level a sub-image call updates, checked (GL 1.5 §3.8.2: a level without
+        an image is INVALID_OPERATION, a rectangle outside it INVALID_VALUE):
+        ``(texture, level, (rgba, base, format), x, y, w, h)``."""
         t = self._enum(target, "texture target", {"GL_TEXTURE_2D"})
         obj = self._texture_for(self.units[self.active], t)
         level = self.int_(level)
         if level not in obj.levels:
             raise GLError("GL_INVALID_OPERATION", f"level {level} has no image to update")
-        rgba, base, fname = obj.levels[level]
-        xo, yo, w, h = self.int_(xoffset), self.int_(yoffset), self.int_(width), self.int_(height)
-        if xo < 0 or yo < 0 or xo + w > rgba.shape[3] or yo + h > rgba.shape[2]:
+        entry = obj.levels[level]
+        x, y, w, h = self.int_(x), self.int_(y), self.int_(width), self.int_(height)
+        if x < 0 or y < 0 or x + w > entry[0].shape[3] or y + h > entry[0].shape[2]:
             raise GLError("GL_INVALID_VALUE", "the sub-image lies outside the texture")
+        return obj, level, entry, x, y, w, h
+
+    def glCopyTexSubImage2D(self, target, level, xoffset, yoffset, x, y, width, height):
+        obj, level, (rgba, base, fname), xo, yo, w, h = self._sub_image(
+            target, level, xoffset, yoffset, width, height)
         sub = self._framebuffer_rgba(self.int_(x), self.int_(y), w, h)
         rgba = rgba.copy()
         rgba[:, :, yo:yo + h, xo:xo + w] = _store_precision(sub, base, fname)
@@ -330,15 +338,8 @@ class TextureState:
                         border, fmt, type_, pixels)
 
     def glTexSubImage2D(self, target, level, x, y, width, height, fmt, type_, pixels):
-        t = self._enum(target, "texture target", {"GL_TEXTURE_2D"})
-        obj = self._texture_for(self.units[self.active], t)
-        level = self.int_(level)
-        if level not in obj.levels:
-            raise GLError("GL_INVALID_OPERATION", f"level {level} has no image to update")
-        rgba, base, fname = obj.levels[level]
-        x, y, w, h = self.int_(x), self.int_(y), self.int_(width), self.int_(height)
-        if x < 0 or y < 0 or x + w > rgba.shape[3] or y + h > rgba.shape[2]:
-            raise GLError("GL_INVALID_VALUE", "the sub-image lies outside the texture")
+        obj, level, (rgba, base, fname), x, y, w, h = self._sub_image(target, level, x, y,
+                                                                      width, height)
         sub = self._pixels_to_rgba(pixels, w, h, 1, self._enum(fmt, "pixel format", set(_PIXFMT)),
                                    self._enum(type_, "pixel type", {"GL_UNSIGNED_BYTE", "GL_BYTE", "GL_FLOAT"}),
                                    signed_ok=base == "dudv")
