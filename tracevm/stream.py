@@ -29,6 +29,7 @@ from pathlib import Path
 from typing import Optional
 
 from .check import Checker
+from .spec import registry
 from .errors import TraceError
 from .syntax import ast
 
@@ -107,9 +108,10 @@ class StreamChecker(Checker):
     # of its names has become a variable or #define and its callee is no user function;
     # only its API (for the one-API rule) must still be noted. So a call that was checked
     # clean is remembered by its shape, and the next call of that shape is only noted.
-    # Float literals enter the shape as "a float" except for glTexEnv*, the only calls whose
-    # float values the checker reads (Checker._literal_values: RGB_SCALE / ALPHA_SCALE);
-    # every other literal value enters as itself.
+    # Float literals enter the shape as "a float" except for glTexEnvf/i (by canonical
+    # name), the only calls whose float values the checker reads (Checker._literal_values:
+    # RGB_SCALE / ALPHA_SCALE, and enum values given as floats); every other literal value
+    # enters as itself.
 
     def _cached_call(self, e) -> bool:
         te = type(e)
@@ -120,7 +122,8 @@ class StreamChecker(Checker):
         else:
             return False
         names: list = []
-        exact = callee.startswith("glTexEnv")
+        fn = registry.FUNCTIONS.get(e.name) if te is ast.Call else None
+        exact = fn is not None and fn.canonical in _FLOAT_VALUES_READ
         try:
             key = (callee,) + tuple(_shape(a, names, exact) for a in e.args)
         except _NoShape:
@@ -141,8 +144,7 @@ class StreamChecker(Checker):
         before = len(self.diags)
         self.expr(e, self._top)           # what Checker.stmt does for an ExprStmt
         if len(self.diags) == before and len(self._clean) < 50_000:
-            from .spec import registry
-            fn = registry.FUNCTIONS.get(e.name) if te is ast.Call else registry.METHODS.get(e.method)
+            fn = fn if te is ast.Call else registry.METHODS.get(e.method)
             api = None
             if fn is not None:
                 api = fn.api if te is ast.Call else "d3d"
@@ -173,6 +175,10 @@ class StreamChecker(Checker):
     def err(self, msg, span) -> None:
         self.errors += 1
         super().err(msg, span)
+
+
+#: the calls whose float argument values the checker reads (Checker._literal_values)
+_FLOAT_VALUES_READ = frozenset({"glTexEnvf", "glTexEnvi"})
 
 
 class _NoShape(Exception):
