@@ -302,6 +302,8 @@ def _parse_term(toks, i, name, line):
 # line's shape), or None when the fast path does not take the line. A flat trace repeats
 # its state calls word for word, so most lines are found here and skip the expressions.
 _LINES: dict = {}
+_LINES_CHARS = 0
+_LINES_MAX_CHARS = 8 << 20
 
 
 def _line_shape(line_text: str):
@@ -331,8 +333,11 @@ def fast_statement(line_text: str, name: str, lineno: int, _new=_new, _set=_seta
     shape = _LINES.get(line_text, False)
     if shape is False:
         shape = _line_shape(line_text)
-        if len(_LINES) > 50_000:
+        global _LINES_CHARS
+        _LINES_CHARS += len(line_text)
+        if _LINES_CHARS > _LINES_MAX_CHARS:      # bounded by the text it holds
             _LINES.clear()
+            _LINES_CHARS = len(line_text)
         _LINES[line_text] = shape
     if shape is None:
         return None
