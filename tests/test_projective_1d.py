@@ -18,16 +18,21 @@ def _texels_2d():
     return ", ".join(f"{64 * i}, {64 * j}, 0, 255" for j in range(4) for i in range(4))
 
 
-def test_glTexCoord4f_divides_per_fragment():
-    # every vertex has (s, t, r, q) = (1.5, 0.75, 0, 2): s/q = 0.75 -> texel 3, t/q = 0.375
-    # -> texel 1, whatever q's scale (without the division s = 1.5 would wrap to texel 2)
-    src = GL_HEAD + f"""
-GLubyte p[] = {{{_texels_2d()}}};
+def _nearest_texture() -> str:
+    """The 4x4 texture of _texels_2d bound to unit 0, NEAREST filtered (trace text)."""
+    return f"""GLubyte p[] = {{{_texels_2d()}}};
 GLuint t; glGenTextures(1, &t); glBindTexture(GL_TEXTURE_2D, t);
 glTexImage2D(GL_TEXTURE_2D, 0, GL_RGBA8, 4, 4, 0, GL_RGBA, GL_UNSIGNED_BYTE, p);
 glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
 glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
-glEnable(GL_TEXTURE_2D); glTexEnvi(GL_TEXTURE_ENV, GL_TEXTURE_ENV_MODE, GL_REPLACE);
+"""
+
+
+def test_glTexCoord4f_divides_per_fragment():
+    # every vertex has (s, t, r, q) = (1.5, 0.75, 0, 2): s/q = 0.75 -> texel 3, t/q = 0.375
+    # -> texel 1, whatever q's scale (without the division s = 1.5 would wrap to texel 2)
+    src = GL_HEAD + f"""
+{_nearest_texture()}glEnable(GL_TEXTURE_2D); glTexEnvi(GL_TEXTURE_ENV, GL_TEXTURE_ENV_MODE, GL_REPLACE);
 glBegin(GL_QUADS); glTexCoord4f(1.5, 0.75, 0.0, 2.0);
 glVertex2f(0, 0); glVertex2f(8, 0); glVertex2f(8, 8); glVertex2f(0, 8); glEnd();
 """
@@ -40,12 +45,7 @@ def test_q_interpolates_before_the_division():
     # of the interpolated values (a divide per vertex first would also give 1; with s = 0.5
     # q at the left and 0.5 at the right, s/q goes from 0.5 to 1/6 hyperbolically)
     src = GL_HEAD + f"""
-GLubyte p[] = {{{_texels_2d()}}};
-GLuint t; glGenTextures(1, &t); glBindTexture(GL_TEXTURE_2D, t);
-glTexImage2D(GL_TEXTURE_2D, 0, GL_RGBA8, 4, 4, 0, GL_RGBA, GL_UNSIGNED_BYTE, p);
-glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
-glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
-glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
+{_nearest_texture()}glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
 glEnable(GL_TEXTURE_2D); glTexEnvi(GL_TEXTURE_ENV, GL_TEXTURE_ENV_MODE, GL_REPLACE);
 glBegin(GL_QUADS);
 glTexCoord4f(0.5, 0.1, 0.0, 1.0); glVertex2f(0, 0);
